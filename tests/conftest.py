@@ -1,0 +1,22 @@
+import numpy as np
+import pytest
+
+from transpressor import Transpressor
+
+
+def random_designs(n: int, seed: int) -> list[Transpressor]:
+    """Random designs in the ranges the issues name."""
+    rng = np.random.default_rng(seed)
+    return [
+        Transpressor(a2=rng.uniform(1, 4), d4=rng.uniform(0.5, 3), a5=rng.uniform(0.1, 1.5), d1=rng.uniform(0, 1))
+        for _ in range(n)
+    ]
+
+
+def random_q(n: int, seed: int) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-np.pi, np.pi, (n, 6))
+
+
+@pytest.fixture(scope="session")
+def robot() -> Transpressor:
+    return Transpressor()

@@ -1,0 +1,153 @@
+"""Command-line interface: ``transpressor --help``."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+from pathlib import Path
+
+import click
+import numpy as np
+
+from .poses import paper_pose, pose_from_xyz_rpy
+from .robot import Transpressor
+
+
+def robot_options(f):
+    """``--a2 --d4 --a5 --d1`` (the paper's defaults), passed on as ``robot``."""
+
+    @click.option("--a2", type=float, default=3.0, show_default=True, help="Upper arm length a2 (> 0).")
+    @click.option("--d4", type=float, default=2.0, show_default=True, help="Forearm length d4 (> 0).")
+    @click.option("--a5", type=float, default=0.5, show_default=True, help="Wrist offset a5 (> 0).")
+    @click.option("--d1", type=float, default=0.0, show_default=True, help="Base height d1.")
+    @functools.wraps(f)
+    def wrapper(a2, d4, a5, d1, **kw):
+        try:
+            robot = Transpressor(a2=a2, d4=d4, a5=a5, d1=d1)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc)) from exc
+        return f(robot=robot, **kw)
+
+    return wrapper
+
+
+def pose_options(f):
+    """The ways to give target poses; passed on as ``poses`` (``(N, 4, 4)``)."""
+
+    @click.option("--xyz", type=float, nargs=3, default=None, help="Target position X Y Z.")
+    @click.option("--rpy", type=float, nargs=3, default=None, help="Roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
+    @click.option("--matrix", type=float, nargs=16, default=None, help="16 numbers, the 4x4 pose row by row.")
+    @click.option(
+        "--file",
+        "pose_file",
+        type=click.Path(exists=True, dir_okay=False, path_type=Path),
+        default=None,
+        help="Poses from a .npy file ((N,4,4) or (N,16)) or a text file with 16 numbers per line.",
+    )
+    @click.option(
+        "--paper-pose",
+        "paper_pez",
+        type=float,
+        default=None,
+        help="The pose of paper Eq. (endeffectorpose) with this p_Ez (the default when no pose is given: sqrt(5)).",
+    )
+    @functools.wraps(f)
+    def wrapper(xyz, rpy, matrix, pose_file, paper_pez, **kw):
+        given = [x is not None for x in (xyz, matrix, pose_file, paper_pez)]
+        if sum(given) > 1:
+            raise click.UsageError("give only one of --xyz, --matrix, --file, --paper-pose")
+        if rpy is not None and xyz is None:
+            raise click.UsageError("--rpy goes with --xyz")
+        if xyz is not None:
+            poses = pose_from_xyz_rpy(xyz, rpy or (0.0, 0.0, 0.0))[None]
+        elif matrix is not None:
+            poses = np.array(matrix, dtype=float).reshape(1, 4, 4)
+        elif pose_file is not None:
+            if pose_file.suffix == ".npy":
+                arr = np.load(pose_file)
+            else:
+                arr = np.loadtxt(pose_file, ndmin=2)
+            poses = np.asarray(arr, dtype=float).reshape(-1, 4, 4)
+        else:
+            poses = paper_pose(math.sqrt(5.0) if paper_pez is None else paper_pez)[None]
+        return f(poses=poses, **kw)
+
+    return wrapper
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="transpressor")
+def main() -> None:
+    """Kinematics of the cuspidal 6R Transpressor robot (Feess & Weiss): all IK solutions,
+    singularities and the URDF model. Angles are DH angles in radians."""
+
+
+@main.command()
+@robot_options
+def info(robot: Transpressor) -> None:
+    """Print the DH table, the home pose and det J there."""
+    q0 = np.zeros(6)
+    click.echo(f"Transpressor a2={robot.a2:g} d4={robot.d4:g} a5={robot.a5:g} d1={robot.d1:g}")
+    click.echo("DH table (T_{i+1} = T_i Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)):")
+    click.echo(robot.describe())
+    click.echo("FK of the home pose q = 0:")
+    click.echo(np.array2string(robot.fk(q0), precision=6, suppress_small=True))
+    click.echo(f"det J(q=0) = {float(robot.det_jacobian(q0)):.6g}  (Pinocchio: {np.linalg.det(robot.jacobian(q0)):.6g})")
+
+
+@main.command()
+@robot_options
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write here (default: stdout).")
+def urdf(robot: Transpressor, output: Path | None) -> None:
+    """Generate the URDF of the robot."""
+    text = robot.urdf()
+    if output is None:
+        click.echo(text, nl=False)
+    else:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        output.write_text(text)
+        click.echo(f"wrote {output}", err=True)
+
+
+@main.command()
+@robot_options
+@pose_options
+@click.option("--method", type=click.Choice(["exact", "sampling"]), default="exact", show_default=True)
+@click.option("--n", "n_samples", type=int, default=50, show_default=True, help="Circle samples for --method sampling.")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
+def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_json: bool) -> None:
+    """All inverse-kinematics solutions of the target pose(s)."""
+    try:
+        results = robot.ik_batch(poses, method=method, n=n_samples)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
+    if as_json:
+        data = [r.to_dict() for r in results]
+        click.echo(json.dumps(data[0] if len(data) == 1 else data, indent=2))
+        return
+    for k, res in enumerate(results):
+        if len(results) > 1:
+            click.echo(f"pose {k}:")
+        click.echo(res.table())
+
+
+@main.command()
+@robot_options
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)
+def demo(robot: Transpressor, out_dir: Path) -> None:
+    """The main job on the given robot (default: the paper's a2=3, d4=2, a5=1/2)."""
+    ctx = click.get_current_context()
+    ctx.invoke(info, a2=robot.a2, d4=robot.d4, a5=robot.a5, d1=robot.d1)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "transpressor.urdf"
+    path.write_text(robot.urdf())
+    click.echo(f"URDF written to {path}")
+    T = paper_pose()
+    click.echo("\nPaper pose, Eq. (endeffectorpose) with p_Ez = sqrt(5):")
+    click.echo(np.array2string(T, precision=6, suppress_small=True))
+    click.echo(robot.ik(T).table())
+
+
+if __name__ == "__main__":
+    main()

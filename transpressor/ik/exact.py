@@ -1,0 +1,273 @@
+"""Exact, complete IK: real roots of the tangency polynomial, then back-substitution.
+
+Per pose (paper Sect. 3.2, made exact): every real root ``phi`` of ``P`` (see
+:mod:`.circle`) is tried on all four shoulder/elbow branches of the 3R chain, since at
+a multiple root more than one branch can hold; the points where ``S`` meets the
+``z1`` axis are added and solved with ``theta1`` fixed by the tangency condition
+itself (there ``P`` vanishes but ``p5`` does not determine ``theta1``). Each
+candidate gets its wrist angles in closed form and is Newton-polished; only those
+reaching the pose to :data:`~.polish.RESIDUAL_TOL` are kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..dh import frames_into
+from .circle import (
+    N_SAMPLES,
+    SAMPLE_COS,
+    SAMPLE_SIN,
+    SAMPLE_TO_POLY,
+    axis_crossings,
+    circle_frame,
+    tangency_branch,
+    tangency_terms_cs,
+)
+from .polish import RESIDUAL_TOL, newton_polish
+from .regional import planar_2r, regional_branch, z4_axis
+from .roots import real_roots
+from .wrist import wrist_angles
+
+MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
+BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
+NEWTON_ITERS = 10
+SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are one
+POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes identically
+
+
+@njit(cache=True)
+def _wrap(x):
+    w = (x + np.pi) % (2 * np.pi) - np.pi
+    if w <= -np.pi:
+        w += 2 * np.pi
+    return w
+
+
+@njit(cache=True)
+def is_known(q, Q, count, tol):
+    """Whether ``q`` is within ``tol`` (wrapped, every joint) of one of the first ``count`` rows."""
+    for j in range(count):
+        same = True
+        for i in range(6):
+            if abs(_wrap(q[i] - Q[j, i])) > tol:
+                same = False
+                break
+        if same:
+            return True
+    return False
+
+
+@njit(cache=True)
+def add_solution(q, res, Q, R, count):
+    """Wrap, de-duplicate and store a verified solution; returns the new count."""
+    for i in range(6):
+        q[i] = _wrap(q[i])
+    for j in range(count):
+        same = True
+        for i in range(6):
+            if abs(_wrap(q[i] - Q[j, i])) > SAME_TOL:
+                same = False
+                break
+        if same:
+            if res < R[j]:
+                Q[j, :] = q
+                R[j] = res
+            return count
+    if count < Q.shape[0]:
+        Q[count, :] = q
+        R[count] = res
+        count += 1
+    return count
+
+
+@njit(cache=True)
+def try_arm(t1, t2, t3, TE, table, Q, R, count, fr):
+    """Complete ``(t1, t2, t3)`` with the wrist, polish, and keep it if it reaches ``TE``."""
+    q = np.zeros(6)
+    q[0] = t1
+    q[1] = t2
+    q[2] = t3
+    frames_into(q, table, fr, 3)
+    t4, t5, t6 = wrist_angles(fr[3], TE, table[3, 0], table[4, 1])
+    q[3] = t4
+    q[4] = t5
+    q[5] = t6
+    if is_known(q, Q, count, 1e-6):
+        return count
+    q, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
+    if res <= RESIDUAL_TOL:
+        count = add_solution(q, res, Q, R, count)
+    return count
+
+
+@njit(cache=True)
+def sort_solutions(Q, R, count):
+    """Deterministic lexicographic order (insertion sort; at most 16 rows)."""
+    for i in range(1, count):
+        qi = Q[i].copy()
+        ri = R[i]
+        j = i - 1
+        while j >= 0:
+            larger = False
+            for k in range(6):
+                if Q[j, k] > qi[k] + 1e-9:
+                    larger = True
+                    break
+                if Q[j, k] < qi[k] - 1e-9:
+                    break
+            if not larger:
+                break
+            Q[j + 1] = Q[j]
+            R[j + 1] = R[j]
+            j -= 1
+        Q[j + 1] = qi
+        R[j + 1] = ri
+
+
+@njit(cache=True)
+def solve_on_axis(phi, TE, table, Q, R, count, fr):
+    """Candidates with ``p5`` on the ``z1`` axis; returns ``(count, infinite)``."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    _px, _py, h, tx, ty, tz = circle_frame(TE, phi, a5, d1)
+    infinite = False
+    for e in (1.0, -1.0):
+        ok, t2, t3 = planar_2r(0.0, h, e, a2, d4)
+        if not ok:
+            continue
+        # z4 . t = -s23 (c1 tx + s1 ty) + c23 tz = 0 fixes theta1 (paper Sect. 3.4).
+        s23 = np.sin(t2 + t3)
+        c23 = np.cos(t2 + t3)
+        A = -s23 * tx
+        B = -s23 * ty
+        C = -c23 * tz
+        rr = np.hypot(A, B)
+        if rr < 1e-12:
+            if abs(C) < 1e-12:
+                infinite = True
+            continue
+        ratio = C / rr
+        if abs(ratio) > 1.0 + 1e-9:
+            continue
+        ratio = min(1.0, max(-1.0, ratio))
+        base = np.arctan2(B, A)
+        off = np.arccos(ratio)
+        count = try_arm(base + off, t2, t3, TE, table, Q, R, count, fr)
+        count = try_arm(base - off, t2, t3, TE, table, Q, R, count, fr)
+    return count, infinite
+
+
+@njit(cache=True)
+def branch_tangency(TE, phi, s, e, a2, d4, a5, d1):
+    """``(ok, z4 . t, t1, t2, t3)`` of branch ``(s, e)`` at circle angle ``phi``."""
+    px, py, pz, tx, ty, tz = circle_frame(TE, phi, a5, d1)
+    ok, t1, t2, t3 = regional_branch(px, py, pz, s, e, a2, d4)
+    if not ok:
+        return False, 0.0, 0.0, 0.0, 0.0
+    zx, zy, zz = z4_axis(t1, t2, t3)
+    return True, zx * tx + zy * ty + zz * tz, t1, t2, t3
+
+
+@njit(cache=True)
+def refine_root(TE, phi, sigma, a2, d4, a5, d1):
+    """A few secant steps on ``G_sigma`` from a root of the squared ``P`` (exact to rounding)."""
+    ok, g0, _m = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
+    x0 = phi
+    x1 = phi + 1e-7
+    best, gbest = phi, abs(g0)
+    for _ in range(5):
+        ok, g1, _m = tangency_branch(TE, x1, sigma, a2, d4, a5, d1)
+        if not ok:
+            break
+        if abs(g1) < gbest:
+            best, gbest = x1, abs(g1)
+        if g1 == g0 or g1 == 0.0:
+            break
+        x0, x1, g0 = x1, x1 - g1 * (x1 - x0) / (g1 - g0), g1
+    return best
+
+
+@njit(cache=True)
+def solve_generic(phi, TE, table, Q, R, count, fr):
+    """Back-substitute one circle angle into every shoulder/elbow branch that holds there."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    for sigma in (1.0, -1.0):
+        ok, g, mag = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
+        if not ok or abs(g) > BRANCH_TOL * mag:
+            continue
+        x = refine_root(TE, phi, sigma, a2, d4, a5, d1)
+        for s in (1.0, -1.0):
+            for e in (1.0, -1.0):
+                ok, g, t1, t2, t3 = branch_tangency(TE, x, s, e, a2, d4, a5, d1)
+                if ok and abs(g) <= BRANCH_TOL:
+                    count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
+    return count
+
+
+@njit(cache=True)
+def solve_pose_exact(TE, table, Q, R):
+    """All IKS of one pose into ``Q`` (rows) and ``R`` (residuals); returns ``(count, infinite)``."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    scale = a2 + d4 + a5
+    fr = np.empty((7, 4, 4))
+    dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
+    if dist > (a2 + d4 + a5) * (1.0 + 1e-12):
+        return 0, False
+    m = N_SAMPLES
+    samples = np.empty(m)
+    pmax = 0.0
+    jmax = 0
+    mag = 0.0
+    reach = False
+    for j in range(m):
+        lhs, rhs, delta = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
+        samples[j] = lhs - rhs
+        mag = max(mag, abs(lhs) + abs(rhs))
+        if delta >= 0:
+            reach = True
+        if abs(samples[j]) > pmax:
+            pmax = abs(samples[j])
+            jmax = j
+    if pmax <= POLY_ZERO * mag or mag == 0.0:
+        # P == 0: every reachable point of S satisfies tangency, a continuum of IKS.
+        return 0, reach
+    # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
+    phi0 = 2 * np.pi * jmax / m - np.pi
+    shifted = np.empty(m)
+    for k in range(m):
+        shifted[k] = samples[(jmax - m // 2 + k) % m]
+    coeffs = np.zeros(SAMPLE_TO_POLY.shape[0])
+    for i in range(SAMPLE_TO_POLY.shape[0]):
+        for k in range(m):
+            coeffs[i] += SAMPLE_TO_POLY[i, k] * shifted[k]
+    roots = np.empty(2 * coeffs.shape[0])
+    nroots = real_roots(coeffs, roots)
+    count = 0
+    for k in range(nroots):
+        phi = phi0 + 2.0 * np.arctan(roots[k])
+        count = solve_generic(phi, TE, table, Q, R, count, fr)
+    ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
+    infinite = False
+    for k in range(ncross):
+        count, inf_k = solve_on_axis(crossings[k], TE, table, Q, R, count, fr)
+        infinite = infinite or inf_k
+    if infinite:
+        return 0, True
+    sort_solutions(Q, R, count)
+    return count, False
+
+
+@njit(cache=True)
+def solve_batch_exact(Ts, table):
+    """Batch driver: ``(N, 4, 4)`` poses -> ``(Q (N, 32, 6), R (N, 32), count (N,), infinite (N,))``."""
+    n = Ts.shape[0]
+    Q = np.full((n, MAX_SOL, 6), np.nan)
+    R = np.full((n, MAX_SOL), np.nan)
+    cnt = np.zeros(n, dtype=np.int64)
+    inf = np.zeros(n, dtype=np.bool_)
+    for k in range(n):
+        c, f = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        cnt[k] = c
+        inf[k] = f
+    return Q, R, cnt, inf

@@ -1,0 +1,64 @@
+"""The paper's numerical method (Sect. 3.2), kept as the baseline.
+
+Discretise ``S`` at ``n`` angles, evaluate ``z_4 . t(p5)`` on each of the four
+shoulder/elbow branches of the 3R chain, bracket sign changes between neighbouring
+samples, refine each bracket by bisection and polish the result like the exact
+solver does. Solutions whose tangency does not change sign between samples (two
+roots between neighbours, or a double root) are missed: that is the method's limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .exact import MAX_SOL, branch_tangency, sort_solutions, try_arm
+
+
+@njit(cache=True)
+def solve_pose_sampling(TE, table, n, Q, R):
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    fr = np.empty((7, 4, 4))
+    count = 0
+    g = np.empty(n)
+    okv = np.empty(n, dtype=np.bool_)
+    for s in (1.0, -1.0):
+        for e in (1.0, -1.0):
+            for j in range(n):
+                ok, gj, _t1, _t2, _t3 = branch_tangency(TE, 2 * np.pi * j / n, s, e, a2, d4, a5, d1)
+                okv[j] = ok
+                g[j] = gj
+            for j in range(n):
+                k = (j + 1) % n
+                if not (okv[j] and okv[k]) or (g[j] < 0) == (g[k] < 0):
+                    continue
+                lo = 2 * np.pi * j / n
+                hi = lo + 2 * np.pi / n
+                glo = g[j]
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    ok, gm, _t1, _t2, _t3 = branch_tangency(TE, mid, s, e, a2, d4, a5, d1)
+                    if not ok:
+                        break
+                    if (gm < 0) == (glo < 0):
+                        lo, glo = mid, gm
+                    else:
+                        hi = mid
+                ok, gm, t1, t2, t3 = branch_tangency(TE, 0.5 * (lo + hi), s, e, a2, d4, a5, d1)
+                if ok:
+                    count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
+    sort_solutions(Q, R, count)
+    return count
+
+
+@njit(cache=True)
+def solve_batch_sampling(Ts, table, n):
+    """Batch driver with the same outputs as :func:`.exact.solve_batch_exact` (never ``infinite``)."""
+    N = Ts.shape[0]
+    Q = np.full((N, MAX_SOL, 6), np.nan)
+    R = np.full((N, MAX_SOL), np.nan)
+    cnt = np.zeros(N, dtype=np.int64)
+    inf = np.zeros(N, dtype=np.bool_)
+    for k in range(N):
+        cnt[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+    return Q, R, cnt, inf

@@ -1,0 +1,128 @@
+"""The simplified KUKA Transpressor (paper Fig. 1c) as an immutable parameter object."""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import determinant, dh
+from .ik import IKResult, ik_batch
+from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
+from .urdf import generate_urdf
+
+
+def _check_length(name: str, value, positive: bool) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number, got {type(value).__name__}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v}")
+    if positive and v <= 0:
+        raise ValueError(f"{name} must be > 0, got {v}")
+    return v
+
+
+@dataclass(frozen=True)
+class Transpressor:
+    """Cuspidal 6R arm with DH table ``d=(d1,0,0,d4,0,0)``, ``a=(0,a2,0,0,a5,0)``,
+    ``alpha=(pi/2, 0, -pi/2, pi/2, -pi/2, 0)`` (paper Fig. 1c).
+
+    Parameters
+    ----------
+    a2, d4, a5 : float
+        Upper arm, forearm and wrist offset lengths, all ``> 0``.
+        Defaults are the paper's example ``a2=3, d4=2, a5=1/2``.
+    d1 : float
+        Base height (the paper uses ``d1 = 0`` for computations).
+
+    Joint vectors are DH angles in radians; poses are 4x4 homogeneous matrices of
+    ``T_E = T_7`` in the base frame ``T_1``.
+    """
+
+    a2: float = 3.0
+    d4: float = 2.0
+    a5: float = 0.5
+    d1: float = 0.0
+    table: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for name, positive in (("a2", True), ("d4", True), ("a5", True), ("d1", False)):
+            object.__setattr__(self, name, _check_length(name, getattr(self, name), positive))
+        table = dh.dh_table(self.a2, self.d4, self.a5, self.d1)
+        table.flags.writeable = False
+        object.__setattr__(self, "table", table)
+
+    def __hash__(self) -> int:
+        return hash(self.params)
+
+    @property
+    def params(self) -> tuple[float, float, float, float]:
+        """``(a2, d4, a5, d1)``."""
+        return (self.a2, self.d4, self.a5, self.d1)
+
+    @property
+    def reach(self) -> float:
+        """Largest distance of ``p_E`` from the shoulder ``(0, 0, d1)``: ``a2 + d4 + a5``."""
+        return self.a2 + self.d4 + self.a5
+
+    # ----------------------------------------------------------------- kinematics
+    def fk(self, q) -> np.ndarray:
+        """End-effector pose ``T_E``: ``(4, 4)`` for ``q`` of shape ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``."""
+        return dh.fk(q, self.table)
+
+    def frames(self, q) -> np.ndarray:
+        """Frames ``T_1..T_7``: ``(7, 4, 4)`` or ``(N, 7, 4, 4)``."""
+        return dh.frames(q, self.table)
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian of ``tool0`` from Pinocchio, ``(6, 6)`` or ``(N, 6, 6)``.
+
+        Reference frame ``LOCAL_WORLD_ALIGNED``: rows ``(v, omega)`` are the linear
+        velocity of the tool origin and the angular velocity, in world axes.
+        """
+        return frame_jacobians(self.model(), q)
+
+    def det_jacobian(self, q) -> np.ndarray:
+        """Closed-form ``det J`` (paper Eq. (determinant)), vectorised over ``(N, 6)``."""
+        return determinant.det_jacobian(self.a2, self.d4, self.a5, q)
+
+    def det_factors(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """The two factors ``(c3, B)`` with ``det J = -a2 * c3 * B``; aspects are classified by their signs."""
+        return determinant.det_factor_c3(q), determinant.det_factor_bracket(self.a2, self.d4, self.a5, q)
+
+    # ----------------------------------------------------------------- inverse kinematics
+    def ik(self, T, method: str = "exact", n: int = 50) -> "IKResult":
+        """All IK solutions of one pose ``T`` (4x4); see :class:`~transpressor.ik.IKResult`.
+
+        ``method="exact"`` finds every solution from the real roots of the circle-tangency
+        polynomial; ``"sampling"`` is the paper's baseline with ``n`` circle samples.
+        Unreachable poses give 0 solutions; bad input raises ``ValueError``.
+        """
+        if np.shape(T) != (4, 4):
+            raise ValueError(f"T must have shape (4, 4), got {np.shape(T)}; use ik_batch for (N, 4, 4)")
+        return ik_batch(self.table, np.asarray(T)[None], method, n)[0]
+
+    def ik_batch(self, Ts, method: str = "exact", n: int = 50) -> "list[IKResult]":
+        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call."""
+        if np.ndim(Ts) != 3:
+            raise ValueError(f"Ts must have shape (N, 4, 4), got {np.shape(Ts)}")
+        return ik_batch(self.table, Ts, method, n)
+
+    # ----------------------------------------------------------------- models
+    def urdf(self) -> str:
+        """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry)."""
+        return generate_urdf(self.a2, self.d4, self.a5, self.d1)
+
+    def model(self) -> PinocchioModels:
+        """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s."""
+        return transpressor_models(*self.params)
+
+    def describe(self) -> str:
+        """The DH table as text."""
+        rows = ["  i |      d_i |      a_i |  alpha_i", " ---+----------+----------+---------"]
+        for i, (d, a, al) in enumerate(self.table[:, :3], start=1):
+            rows.append(f"  {i} | {d:8.4f} | {a:8.4f} | {al:+8.4f}")
+        return "\n".join(rows)
