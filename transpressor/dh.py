@@ -12,7 +12,7 @@ the same kernels, so there is exactly one implementation of the forward chain.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ._jit import njit
 
 ALPHA = np.array([np.pi / 2, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])
 

@@ -25,7 +25,7 @@ of the two products are equal), so ``P`` has degree 5, i.e. at most 10 real root
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 DEGREE = 5
 N_SAMPLES = 16
@@ -87,7 +87,9 @@ def tangency_branch(TE, phi, sigma, a2, d4, a5, d1):
     root = np.sqrt(max(disc, 0.0))
     u = k * tc * rho
     v = root * (L2 * tz - h * tc)
-    return True, u + sigma * v, abs(u) + abs(v) + 1e-300
+    # Scale from |tc| <= |p| and |tz| <= 1, so that it does not vanish with tc (vertical z_E).
+    lp = np.sqrt(L2)
+    return True, u + sigma * v, abs(k) * rho * lp + root * (L2 + abs(h) * lp) + 1e-300
 
 
 def tangency_poly(TE, phi, a2: float, d4: float, a5: float, d1: float = 0.0) -> np.ndarray:

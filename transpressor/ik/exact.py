@@ -12,7 +12,7 @@ reaching the pose to :data:`~.polish.RESIDUAL_TOL` are kept.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..dh import frames_into
 from .circle import (

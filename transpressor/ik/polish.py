@@ -10,7 +10,7 @@ border between regions of different solution counts) still converges.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from ..dh import frames_into, jacobian_into
 

@@ -11,7 +11,7 @@ elbow branch. On the ``z1`` axis (``rho = 0``) ``theta1`` is free.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 AXIS_TOL = 1e-9  # |rho| below this (times the arm's scale) counts as "on the z1 axis"
 

@@ -11,7 +11,7 @@ Fujiwara's bound, and by Gauss-Lucas so do those of every derivative.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 TOUCH_TOL = 1e-8  # |p(x)| / sum|c_k x^k| below this at a critical point counts as a (multiple) root
 EPS = 2.220446049250313e-16

@@ -10,7 +10,7 @@ roots between neighbours, or a double root) are missed: that is the method's lim
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 from .exact import MAX_SOL, branch_tangency, sort_solutions, try_arm
 

@@ -10,7 +10,7 @@ offset by ``a5``): the extraction never divides by ``sin(theta5)``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from .._jit import njit
 
 
 @njit(cache=True)
