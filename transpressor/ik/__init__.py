@@ -10,7 +10,7 @@ import numpy as np
 
 from ..poses import as_pose_batch
 from .exact import solve_batch_exact
-from .labels import configuration_labels, generic_names
+from .labels import configuration_labels
 from .result import IKResult
 from .sampling import solve_batch_sampling
 
@@ -36,29 +36,22 @@ def ik_batch(table: np.ndarray, T, method: str = "exact", n: int = 50) -> list[I
     """All IK solutions of each pose in ``T`` (``(N, 4, 4)``, or ``(4, 4)`` for one pose)."""
     Ts, _single = as_pose_batch(T)
     Q, R, cnt, inf = solve_arrays(table, Ts, method, n)
-    flat_q = np.concatenate([Q[i, : cnt[i]] for i in range(len(Ts))]) if len(Ts) else np.zeros((0, 6))
+    keep = np.arange(Q.shape[1])[None, :] < cnt[:, None]
+    flat_q = Q[keep]
+    flat_r = R[keep]
     labels = configuration_labels(flat_q, table)
-    names = generic_names(labels)
-    out = []
-    start = 0
-    for i in range(len(Ts)):
-        sl = slice(start, start + int(cnt[i]))
-        start = sl.stop
-        out.append(
-            IKResult(
-                q=flat_q[sl],
-                residuals=R[i, : cnt[i]].copy(),
-                shoulder=labels["shoulder"][sl],
-                elbow=labels["elbow"][sl],
-                sign_c3=labels["sign_c3"][sl],
-                sign_b=labels["sign_b"][sl],
-                names=names[sl],
-                infinite=bool(inf[i]),
-                method=method,
-                pose=Ts[i],
-            )
+    bounds = np.concatenate([[0], np.cumsum(cnt)])
+    return [
+        IKResult(
+            q=flat_q[bounds[i] : bounds[i + 1]],
+            residuals=flat_r[bounds[i] : bounds[i + 1]],
+            labels=labels[bounds[i] : bounds[i + 1]],
+            infinite=bool(inf[i]),
+            method=method,
+            pose=Ts[i],
         )
-    return out
+        for i in range(len(Ts))
+    ]
 
 
 __all__ = ["IKResult", "ik_batch", "solve_arrays", "METHODS"]

@@ -12,53 +12,58 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import determinant
-from ..dh import frames
+from .._jit import njit
+from ..dh import frames_into
 
 SINGULAR_TOL = 1e-9  # |c3| and |B| / (a2 + d4 + a5)^2 below this: on the singular set
+LABELS = ("shoulder", "elbow", "sign_c3", "sign_b")
 
 
-def _sign(x: np.ndarray, tol: float) -> np.ndarray:
-    return np.where(np.abs(x) <= tol, 0, np.sign(x)).astype(np.int8)
+@njit(cache=True, inline="always")
+def _sign(x, tol):
+    return 0 if abs(x) <= tol else (1 if x > 0 else -1)
 
 
-def configuration_labels(q: np.ndarray, table: np.ndarray) -> dict[str, np.ndarray]:
-    """Labels for ``(k, 6)`` solutions, each an ``int8`` array of length ``k``."""
-    q = np.asarray(q, dtype=float).reshape(-1, 6)
-    a2, d4, a5 = table[1, 1], table[3, 0], table[4, 1]
+@njit(cache=True)
+def _labels_kernel(q, table):
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     scale = a2 + d4 + a5
-    if len(q) == 0:
-        empty = np.zeros(0, dtype=np.int8)
-        return {"shoulder": empty, "elbow": empty, "sign_c3": empty, "sign_b": empty}
-    fr = frames(q, table)
-    p3 = fr[:, 2, :3, 3] - fr[:, 0, :3, 3] - np.array([0.0, 0.0, table[0, 0]])
-    p5 = fr[:, 4, :3, 3] - np.array([0.0, 0.0, table[0, 0]])
-    x2 = np.column_stack([np.cos(q[:, 0]), np.sin(q[:, 0])])
-    rho5 = np.hypot(p5[:, 0], p5[:, 1])
-    on_axis = rho5 <= 1e-9 * scale
-    shoulder = np.where(on_axis, 0, np.sign(np.einsum("ij,ij->i", x2, p5[:, :2]))).astype(np.int8)
-    # Horizontal direction of the arm plane: towards p5, or x2 when p5 is on the axis.
-    hdir = np.where(on_axis[:, None], x2, p5[:, :2] / np.maximum(rho5, 1e-300)[:, None])
-    r3 = np.einsum("ij,ij->i", hdir, p3[:, :2])
-    r5 = np.einsum("ij,ij->i", hdir, p5[:, :2])
-    cross = r5 * p3[:, 2] - p5[:, 2] * r3
-    elbow = _sign(cross, 1e-9 * scale * scale)
-    c3 = determinant.det_factor_c3(q)
-    b = determinant.det_factor_bracket(a2, d4, a5, q)
-    return {
-        "shoulder": shoulder,
-        "elbow": elbow,
-        "sign_c3": _sign(c3, SINGULAR_TOL),
-        "sign_b": _sign(b, SINGULAR_TOL * scale * scale),
-    }
+    out = np.zeros((q.shape[0], 4), dtype=np.int8)
+    fr = np.empty((7, 4, 4))
+    for n in range(q.shape[0]):
+        frames_into(q[n], table, fr, 4)
+        c1, s1 = np.cos(q[n, 0]), np.sin(q[n, 0])
+        p3x, p3y, p3z = fr[2, 0, 3], fr[2, 1, 3], fr[2, 2, 3] - d1
+        p5x, p5y, p5z = fr[4, 0, 3], fr[4, 1, 3], fr[4, 2, 3] - d1
+        rho5 = np.sqrt(p5x * p5x + p5y * p5y)
+        if rho5 <= 1e-9 * scale:
+            out[n, 0] = 0
+            hx, hy = c1, s1  # arm plane direction when p5 is on the axis
+        else:
+            out[n, 0] = 1 if c1 * p5x + s1 * p5y > 0 else -1
+            hx, hy = p5x / rho5, p5y / rho5
+        r3 = hx * p3x + hy * p3y
+        r5 = hx * p5x + hy * p5y
+        out[n, 1] = _sign(r5 * p3z - p5z * r3, 1e-9 * scale * scale)
+        c2, c3, c4 = np.cos(q[n, 1]), np.cos(q[n, 2]), np.cos(q[n, 3])
+        s2, s3, s5 = np.sin(q[n, 1]), np.sin(q[n, 2]), np.sin(q[n, 4])
+        b = ((s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
+        out[n, 2] = _sign(c3, SINGULAR_TOL)
+        out[n, 3] = _sign(b, SINGULAR_TOL * scale * scale)
+    return out
 
 
-def generic_names(labels: dict[str, np.ndarray]) -> list[str]:
-    """Readable names such as ``"shoulder front, elbow up, c3+ B-"``."""
-    sh = {1: "shoulder front", -1: "shoulder back", 0: "shoulder on axis"}
-    el = {1: "elbow up", -1: "elbow down", 0: "elbow stretched"}
-    sg = {1: "+", -1: "-", 0: "0"}
-    return [
-        f"{sh[int(s)]}, {el[int(e)]}, c3{sg[int(c)]} B{sg[int(b)]}"
-        for s, e, c, b in zip(labels["shoulder"], labels["elbow"], labels["sign_c3"], labels["sign_b"])
-    ]
+def configuration_labels(q: np.ndarray, table: np.ndarray) -> np.ndarray:
+    """Labels of ``(k, 6)`` solutions as a ``(k, 4)`` int8 array, columns :data:`LABELS`."""
+    q = np.ascontiguousarray(np.asarray(q, dtype=float).reshape(-1, 6))
+    return _labels_kernel(q, table)
+
+
+_SHOULDER = {1: "shoulder front", -1: "shoulder back", 0: "shoulder on axis"}
+_ELBOW = {1: "elbow up", -1: "elbow down", 0: "elbow stretched"}
+_SIGN = {1: "+", -1: "-", 0: "0"}
+
+
+def generic_name(shoulder: int, elbow: int, sign_c3: int, sign_b: int) -> str:
+    """Readable name such as ``"shoulder front, elbow up, c3+ B-"``."""
+    return f"{_SHOULDER[shoulder]}, {_ELBOW[elbow]}, c3{_SIGN[sign_c3]} B{_SIGN[sign_b]}"

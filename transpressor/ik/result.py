@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .labels import generic_name
+
 
 @dataclass(frozen=True)
 class IKResult:
@@ -16,23 +18,44 @@ class IKResult:
     q : ``(k, 6)`` DH joint angles in radians, wrapped to ``(-pi, pi]``, sorted
         lexicographically; ``k`` may be 0 (unreachable pose).
     residuals : ``(k,)`` ``|p(q) - p_E| + ||R(q) - R_E||_F`` of each row.
-    shoulder, elbow, sign_c3, sign_b : ``(k,)`` int8 labels (see :mod:`.labels`).
-    names : one configuration name per row.
+    labels : ``(k, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b`` (see :mod:`.labels`).
     infinite : the pose has a continuum of solutions; ``q`` is then empty.
     method : solver that produced the result.
     pose : the ``(4, 4)`` target (rotation projected onto SO(3)).
+    config_names : configuration names given by a closed-form solver, if any.
     """
 
     q: np.ndarray
     residuals: np.ndarray
-    shoulder: np.ndarray
-    elbow: np.ndarray
-    sign_c3: np.ndarray
-    sign_b: np.ndarray
-    names: list[str]
+    labels: np.ndarray
     infinite: bool
     method: str
     pose: np.ndarray = field(repr=False)
+    config_names: tuple[str, ...] | None = field(default=None, repr=False)
+
+    @property
+    def shoulder(self) -> np.ndarray:
+        return self.labels[:, 0]
+
+    @property
+    def elbow(self) -> np.ndarray:
+        return self.labels[:, 1]
+
+    @property
+    def sign_c3(self) -> np.ndarray:
+        return self.labels[:, 2]
+
+    @property
+    def sign_b(self) -> np.ndarray:
+        return self.labels[:, 3]
+
+    @property
+    def names(self) -> list[str]:
+        """One configuration name per row (the paper's words where a closed form gave them)."""
+        generic = [generic_name(*map(int, row)) for row in self.labels]
+        if self.config_names is None:
+            return generic
+        return [f"{c}; {g}" for c, g in zip(self.config_names, generic)]
 
     def __len__(self) -> int:
         return len(self.q)

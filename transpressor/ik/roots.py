@@ -15,6 +15,7 @@ from .._jit import njit
 
 TOUCH_TOL = 1e-8  # |p(x)| / sum|c_k x^k| below this at a critical point counts as a (multiple) root
 EPS = 2.220446049250313e-16
+INTERMEDIATE_XTOL = 1e-9
 
 
 @njit(cache=True, inline="always")
@@ -32,8 +33,11 @@ def _horner(c, deg, x):
 
 
 @njit(cache=True)
-def _refine(c, deg, lo, hi, flo, fhi):
-    """Root of ``c`` in ``[lo, hi]`` with ``flo``, ``fhi`` of opposite signs (safeguarded Newton)."""
+def _refine(c, deg, lo, hi, flo, fhi, xtol):
+    """Root of ``c`` in ``[lo, hi]`` with ``flo``, ``fhi`` of opposite signs (safeguarded Newton).
+
+    Stops at rounding level of ``c`` or when a step is below ``xtol * (1 + |x|)``.
+    """
     x = lo - flo * (hi - lo) / (fhi - flo)  # regula falsi start
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
@@ -49,7 +53,7 @@ def _refine(c, deg, lo, hi, flo, fhi):
         xn = x - f / df if df != 0.0 else 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 2.0 * EPS * (1.0 + abs(x)):
+        if abs(xn - x) <= xtol * (1.0 + abs(x)):
             return xn
         x = xn
     return x
@@ -92,6 +96,9 @@ def real_roots(c, out):
         pts[0] = -bound
         pts[ncrit + 1] = bound
         nr = 0
+        # Roots of derivatives only bound monotone intervals: 1e-9 is ample there (a root
+        # of p lost within that distance of an interval end is caught by the touch test).
+        xtol = 2.0 * EPS if m == n else INTERMEDIATE_XTOL
         fprev, _d, _s = _horner(der[m], m, pts[0])
         for j in range(ncrit + 1):
             lo = pts[j]
@@ -100,7 +107,7 @@ def real_roots(c, out):
             if fprev == 0.0 and j > 0:
                 nr = _push(roots, nr, lo)
             elif fhi != 0.0 and (fprev < 0) != (fhi < 0):
-                nr = _push(roots, nr, _refine(der[m], m, lo, hi, fprev, fhi))
+                nr = _push(roots, nr, _refine(der[m], m, lo, hi, fprev, fhi, xtol))
             if j < ncrit and abs(fhi) <= TOUCH_TOL * shi:
                 # A critical point where p is at rounding level: a (near-)multiple root.
                 nr = _push(roots, nr, hi)

@@ -1,0 +1,68 @@
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+from transpressor import Transpressor
+from transpressor.cli import main
+from transpressor.poses import paper_pose
+
+
+def _run(*args):
+    return CliRunner().invoke(main, list(args))
+
+
+def test_help_lists_commands():
+    out = _run("--help")
+    assert out.exit_code == 0
+    for cmd in ("ik", "urdf", "info", "demo"):
+        assert cmd in out.output
+
+
+def test_ik_json_paper_pose_matches_python_api():
+    out = _run("ik", "--json")  # default pose: the paper's, p_Ez = sqrt(5)
+    assert out.exit_code == 0, out.output
+    data = json.loads(out.output)
+    assert data["count"] == 16
+    ref = Transpressor().ik(paper_pose())
+    np.testing.assert_allclose([s["q"] for s in data["solutions"]], ref.q)
+    assert [s["name"] for s in data["solutions"]] == ref.names
+
+
+def test_ik_xyz_rpy_and_matrix_agree():
+    r = Transpressor()
+    T = r.fk(np.array([0.3, 0.5, 0.7, -0.4, 1.1, 0.2]))
+    out_m = json.loads(_run("ik", "--json", "--matrix", *map(str, T.ravel())).output)
+    assert out_m["count"] >= 4
+    out_x = _run("ik", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3")
+    assert out_x.exit_code == 0 and "solution(s)" in out_x.output
+
+
+def test_ik_from_file(tmp_path):
+    r = Transpressor()
+    Ts = r.fk(np.random.default_rng(0).uniform(-3, 3, (3, 6)))
+    f = tmp_path / "poses.npy"
+    np.save(f, Ts)
+    data = json.loads(_run("ik", "--json", "--file", str(f)).output)
+    assert len(data) == 3 and all(d["count"] == r.ik(T).count for d, T in zip(data, Ts))
+
+
+def test_unreachable_pose_prints_zero_solutions():
+    out = _run("ik", "--xyz", "10", "0", "0")
+    assert out.exit_code == 0 and "0 solution(s)" in out.output
+
+
+def test_bad_input_gives_a_message_not_a_traceback():
+    out = _run("ik", "--matrix", *(["1"] * 12 + ["0", "0", "0", "1"]))
+    assert out.exit_code != 0 and "rotation" in out.output and "Traceback" not in out.output
+    out = _run("info", "--a5", "-1")
+    assert out.exit_code != 0 and "a5" in out.output
+    out = _run("ik", "--xyz", "1", "1", "1", "--paper-pose", "2")
+    assert out.exit_code != 0 and "only one" in out.output
+
+
+def test_demo_writes_urdf_and_solves_the_paper_pose(tmp_path):
+    out = _run("demo", "--out", str(tmp_path))
+    assert out.exit_code == 0, out.output
+    assert "16 solution(s)" in out.output
+    assert (tmp_path / "transpressor.urdf").read_text() == Transpressor().urdf()
