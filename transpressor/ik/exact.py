@@ -46,8 +46,8 @@ def _wrap(x):
 
 
 @njit(cache=True)
-def is_known(q, Q, count, tol):
-    """Whether ``q`` is within ``tol`` (wrapped, every joint) of one of the first ``count`` rows."""
+def find_row(q, Q, count, tol):
+    """Index of a row among the first ``count`` within ``tol`` of ``q`` (wrapped, every joint), or -1."""
     for j in range(count):
         same = True
         for i in range(6):
@@ -55,8 +55,8 @@ def is_known(q, Q, count, tol):
                 same = False
                 break
         if same:
-            return True
-    return False
+            return j
+    return -1
 
 
 @njit(cache=True)
@@ -64,17 +64,12 @@ def add_solution(q, res, Q, R, count):
     """Wrap, de-duplicate and store a verified solution; returns the new count."""
     for i in range(6):
         q[i] = _wrap(q[i])
-    for j in range(count):
-        same = True
-        for i in range(6):
-            if abs(_wrap(q[i] - Q[j, i])) > SAME_TOL:
-                same = False
-                break
-        if same:
-            if res < R[j]:
-                Q[j, :] = q
-                R[j] = res
-            return count
+    j = find_row(q, Q, count, SAME_TOL)
+    if j >= 0:
+        if res < R[j]:
+            Q[j, :] = q
+            R[j] = res
+        return count
     if count < Q.shape[0]:
         Q[count, :] = q
         R[count] = res
@@ -94,8 +89,8 @@ def try_arm(t1, t2, t3, TE, table, Q, R, count, fr):
     q[3] = t4
     q[4] = t5
     q[5] = t6
-    if is_known(q, Q, count, 1e-6):
-        return count
+    if find_row(q, Q, count, 1e-6) >= 0:
+        return count  # already found from another root or branch: skip the polish
     q, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
     if res <= RESIDUAL_TOL:
         count = add_solution(q, res, Q, R, count)
@@ -259,15 +254,20 @@ def solve_pose_exact(TE, table, Q, R):
 
 
 @njit(cache=True)
+def alloc_outputs(n):
+    """Batch outputs ``(Q (n, 32, 6), R (n, 32), count (n,), infinite (n,))``, rows unset as NaN."""
+    return (
+        np.full((n, MAX_SOL, 6), np.nan),
+        np.full((n, MAX_SOL), np.nan),
+        np.zeros(n, dtype=np.int64),
+        np.zeros(n, dtype=np.bool_),
+    )
+
+
+@njit(cache=True)
 def solve_batch_exact(Ts, table):
     """Batch driver: ``(N, 4, 4)`` poses -> ``(Q (N, 32, 6), R (N, 32), count (N,), infinite (N,))``."""
-    n = Ts.shape[0]
-    Q = np.full((n, MAX_SOL, 6), np.nan)
-    R = np.full((n, MAX_SOL), np.nan)
-    cnt = np.zeros(n, dtype=np.int64)
-    inf = np.zeros(n, dtype=np.bool_)
-    for k in range(n):
-        c, f = solve_pose_exact(Ts[k], table, Q[k], R[k])
-        cnt[k] = c
-        inf[k] = f
+    Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    for k in range(Ts.shape[0]):
+        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k])
     return Q, R, cnt, inf

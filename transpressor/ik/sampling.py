@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from .._jit import njit
 
-from .exact import MAX_SOL, branch_tangency, sort_solutions, try_arm
+from .exact import alloc_outputs, branch_tangency, sort_solutions, try_arm
 
 
 @njit(cache=True)
@@ -54,11 +54,7 @@ def solve_pose_sampling(TE, table, n, Q, R):
 @njit(cache=True)
 def solve_batch_sampling(Ts, table, n):
     """Batch driver with the same outputs as :func:`.exact.solve_batch_exact` (never ``infinite``)."""
-    N = Ts.shape[0]
-    Q = np.full((N, MAX_SOL, 6), np.nan)
-    R = np.full((N, MAX_SOL), np.nan)
-    cnt = np.zeros(N, dtype=np.int64)
-    inf = np.zeros(N, dtype=np.bool_)
-    for k in range(N):
+    Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    for k in range(Ts.shape[0]):
         cnt[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
     return Q, R, cnt, inf
