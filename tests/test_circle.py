@@ -53,3 +53,19 @@ def test_unsquared_branches_multiply_to_p():
             if delta > 0:
                 assert okp and okm
                 np.testing.assert_allclose(gp * gm * 4 * r.d4**2, lhs - rhs, rtol=1e-9, atol=1e-9 * (abs(lhs) + 1))
+
+
+def test_unsquared_sign_selects_the_branches_with_s_times_e_equal_minus_sigma():
+    """At the circle angle of a solution, G_sigma = 0 exactly on the branches s * e = -sigma."""
+    from transpressor.ik.exact import branch_tangency
+
+    for r in [Transpressor(), *random_designs(5, 66)]:
+        for q in random_q(100, 67):
+            TE, phi = _true_phi(r, q)
+            for sigma in (1.0, -1.0):
+                _ok, g, mag = tangency_branch(TE, phi, sigma, r.a2, r.d4, r.a5, r.d1)
+                if abs(g) > 1e-9 * mag:
+                    continue
+                for s in (1.0, -1.0):
+                    ok, gb, *_ = branch_tangency(TE, phi, s, -sigma * s, r.a2, r.d4, r.a5, r.d1)
+                    assert ok and abs(gb) < 1e-8

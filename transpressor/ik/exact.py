@@ -37,12 +37,14 @@ SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are o
 POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes identically
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _wrap(x):
-    w = (x + np.pi) % (2 * np.pi) - np.pi
-    if w <= -np.pi:
-        w += 2 * np.pi
-    return w
+    """Wrap to ``(-pi, pi]``; inputs here are within a few turns, so no float modulo."""
+    while x > np.pi:
+        x -= 2 * np.pi
+    while x <= -np.pi:
+        x += 2 * np.pi
+    return x
 
 
 @njit(cache=True)
@@ -192,11 +194,12 @@ def solve_generic(phi, TE, table, Q, R, count, fr):
         if not ok or abs(g) > BRANCH_TOL * mag:
             continue
         x = refine_root(TE, phi, sigma, a2, d4, a5, d1)
+        # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
+        # square root in the 3R chain); tests check this pairing against all four branches.
         for s in (1.0, -1.0):
-            for e in (1.0, -1.0):
-                ok, g, t1, t2, t3 = branch_tangency(TE, x, s, e, a2, d4, a5, d1)
-                if ok and abs(g) <= BRANCH_TOL:
-                    count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
+            ok, g, t1, t2, t3 = branch_tangency(TE, x, s, -sigma * s, a2, d4, a5, d1)
+            if ok and abs(g) <= BRANCH_TOL:
+                count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
     return count
 
 
