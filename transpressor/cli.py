@@ -113,7 +113,13 @@ def urdf(robot: Transpressor, output: Path | None) -> None:
 @main.command()
 @robot_options
 @pose_options
-@click.option("--method", type=click.Choice(["exact", "sampling"]), default="exact", show_default=True)
+@click.option(
+    "--method",
+    type=click.Choice(["auto", "exact", "analytic", "sampling"]),
+    default="auto",
+    show_default=True,
+    help="auto: closed form for the paper's pose families, exact root finding otherwise.",
+)
 @click.option("--n", "n_samples", type=int, default=50, show_default=True, help="Circle samples for --method sampling.")
 @click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
 def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_json: bool) -> None:
@@ -130,6 +136,22 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
         if len(results) > 1:
             click.echo(f"pose {k}:")
         click.echo(res.table())
+
+
+@main.command()
+@robot_options
+@click.option("--family", type=click.Choice(["zaxis", "vertical"]), required=True, help="Which closed-form family.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("counts.png"), show_default=True)
+@click.option("--resolution", type=int, default=400, show_default=True, help="Grid size of the plot.")
+def counts(robot: Transpressor, family: str, output: Path, resolution: int) -> None:
+    """Plot the count laws of a closed-form family (paper Sect. 3.3-3.4)."""
+    from .counts import plot_counts, zaxis_borders
+
+    output.parent.mkdir(parents=True, exist_ok=True)
+    plot_counts(robot, family, output, resolution)
+    if family == "zaxis":
+        click.echo("count changes at p_Ez = " + ", ".join(f"{b:.4f}" for b in zaxis_borders(robot)))
+    click.echo(f"wrote {output}")
 
 
 @main.command()

@@ -94,18 +94,21 @@ class Transpressor:
         return determinant.det_factor_c3(q), determinant.det_factor_bracket(self.a2, self.d4, self.a5, q)
 
     # ----------------------------------------------------------------- inverse kinematics
-    def ik(self, T, method: str = "exact", n: int = 50) -> "IKResult":
+    def ik(self, T, method: str = "auto", n: int = 50) -> "IKResult":
         """All IK solutions of one pose ``T`` (4x4); see :class:`~transpressor.ik.IKResult`.
 
         ``method="exact"`` finds every solution from the real roots of the circle-tangency
-        polynomial; ``"sampling"`` is the paper's baseline with ``n`` circle samples.
-        Unreachable poses give 0 solutions; bad input raises ``ValueError``.
+        polynomial; ``"analytic"`` uses the closed forms of the paper's two pose families
+        (and raises ``ValueError`` for other poses); ``"auto"`` (default) picks the closed
+        form when the pose is in a family and ``"exact"`` otherwise; ``"sampling"`` is the
+        paper's baseline with ``n`` circle samples. Unreachable poses give 0 solutions;
+        bad input raises ``ValueError``.
         """
         if np.shape(T) != (4, 4):
             raise ValueError(f"T must have shape (4, 4), got {np.shape(T)}; use ik_batch for (N, 4, 4)")
         return ik_batch(self.table, np.asarray(T)[None], method, n)[0]
 
-    def ik_batch(self, Ts, method: str = "exact", n: int = 50) -> "list[IKResult]":
+    def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "list[IKResult]":
         """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call."""
         if np.ndim(Ts) != 3:
             raise ValueError(f"Ts must have shape (N, 4, 4), got {np.shape(Ts)}")

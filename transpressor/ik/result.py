@@ -55,7 +55,9 @@ class IKResult:
         generic = [generic_name(*map(int, row)) for row in self.labels]
         if self.config_names is None:
             return generic
-        return [f"{c}; {g}" for c, g in zip(self.config_names, generic)]
+        # The paper's elbow up/down is a triangle orientation (Table 1: theta2 = pi/2 - alpha),
+        # the general label is geometric (elbow above the shoulder-p5 line); both are kept.
+        return [f"{c} (general labels: {g})" for c, g in zip(self.config_names, generic)]
 
     def __len__(self) -> int:
         return len(self.q)
