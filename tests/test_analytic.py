@@ -36,21 +36,22 @@ def test_closed_form_equals_exact_solver_on_random_family_poses(kind):
     assert nonzero > 100
 
 
-@pytest.mark.parametrize("kind", ["vertical", "zaxis"])
-def test_closed_form_equals_oracle(kind):
-    for k, (r, T) in enumerate(_family_cases(kind, 8, 400)):
+def _assert_equals_oracle(kind, n, seed):
+    for k, (r, T) in enumerate(_family_cases(kind, n, seed)):
         qa, *_ = solve_analytic_pose(r.table, T)
         o = multistart_solutions(r, T, starts=2000, seed=k)
         assert match(o, qa).all() and match(qa, o).all()
+
+
+@pytest.mark.parametrize("kind", ["vertical", "zaxis"])
+def test_closed_form_equals_oracle(kind):
+    _assert_equals_oracle(kind, 8, 400)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["vertical", "zaxis"])
 def test_closed_form_equals_oracle_full(kind):
-    for k, (r, T) in enumerate(_family_cases(kind, 200, 500)):
-        qa, *_ = solve_analytic_pose(r.table, T)
-        o = multistart_solutions(r, T, starts=2000, seed=k)
-        assert match(o, qa).all() and match(qa, o).all()
+    _assert_equals_oracle(kind, 200, 500)
 
 
 def _triangle(a, b, c):
