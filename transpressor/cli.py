@@ -156,6 +156,26 @@ def counts(robot: Transpressor, family: str, output: Path, resolution: int) -> N
 
 @main.command()
 @robot_options
+@click.option("--p-ez", type=float, default=math.sqrt(5.0), show_default="sqrt(5)", help="Height of the paper's pose.")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of det J and factors along the paths.")
+def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> None:
+    """Paper Sect. 4: classes of the 16 IKS and certified changes of solution for all pairs."""
+    from .cusp import cusp_report, format_report, plot_paths
+
+    rep = cusp_report(robot, p_ez, progress=not as_json)
+    if as_json:
+        click.echo(json.dumps(rep, indent=1))
+    else:
+        click.echo(format_report(rep))
+    if plot is not None:
+        plot.parent.mkdir(parents=True, exist_ok=True)
+        plot_paths(robot, rep, plot)
+        click.echo(f"wrote {plot}", err=True)
+
+
+@main.command()
+@robot_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)
 def demo(robot: Transpressor, out_dir: Path) -> None:
     """The main job on the given robot (default: the paper's a2=3, d4=2, a5=1/2)."""
