@@ -174,6 +174,26 @@ def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> 
         click.echo(f"wrote {plot}", err=True)
 
 
+@main.command("compare-ur5")
+@click.option("--poses", "n_poses", type=int, default=3, show_default=True, help="Random reachable UR5 poses.")
+@click.option("--starts", type=int, default=400, show_default=True, help="Multi-start Newton starts per UR5 pose.")
+def compare_ur5(n_poses: int, starts: int) -> None:
+    """Side by side: the Transpressor's certified changes of solution vs the (non-cuspidal) UR5."""
+    from .cusp import cusp_report
+    from .ur5 import compare, ur5_test_poses
+
+    rep = cusp_report(Transpressor())
+    sols = rep["solutions"]
+    same = [p for p in rep["pairs"] if sols[p["i"]]["class"] == sols[p["j"]]["class"]]
+    n_ok = sum(p["status"] == "certified" for p in same)
+    click.echo("robot                    pose   IKS  same-class/sign pairs  joined without singularity")
+    click.echo(f"Transpressor (paper)     Sect.4 {len(sols):4d}  {len(same):21d}  {n_ok:4d} (certified)")
+    for row in compare(ur5_test_poses(n_poses), starts=starts):
+        click.echo(
+            f"UR5 (example-robot-data) {row['pose']:5d} {row['iks']:4d}  {row['same_sign_pairs']:21d}  {row['joined']:4d} (search, sampled check)"
+        )
+
+
 @main.command()
 @robot_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)

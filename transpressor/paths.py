@@ -205,10 +205,44 @@ def _lifts(q_from, q_to):
         yield alt
 
 
-def _margin_along(robot, W, sign, n=160):
+def _margin_along(det_along, W, sign, n=160):
     """Sampled ``min(sign * det J)`` along a polyline, the objective of the waypoint search."""
     t = np.linspace(0, 1, n)
-    return min(float(np.min(sign * _det_along(robot, W[k], W[k + 1] - W[k], t))) for k in range(len(W) - 1))
+    return min(float(np.min(sign * det_along(W[k], W[k + 1] - W[k], t))) for k in range(len(W) - 1))
+
+
+def search_waypoints(det_along, accept, q0, lifts, sign, enough, max_waypoints=2, restarts=6, seed=0):
+    """Place 1 to ``max_waypoints`` intermediate waypoints by Nelder-Mead on the sampled margin.
+
+    ``det_along(q, dq, lam)`` evaluates ``det J`` on a segment; ``accept(W)`` returns a
+    verdict object for a candidate polyline or ``None``. Returns ``(verdict, m)`` or ``(None, 0)``.
+    """
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    for m in range(1, max_waypoints + 1):
+        lam = np.linspace(0, 1, m + 2)[1:-1, None]
+        for lift in lifts:
+            straight = q0 + lam * (lift - q0)
+            for r in range(restarts):
+                x0 = (straight + (rng.normal(scale=0.5, size=straight.shape) if r else 0.0)).ravel()
+
+                def objective(x, lift=lift):
+                    margin = _margin_along(det_along, np.vstack([q0, x.reshape(m, 6), lift]), sign)
+                    if margin > enough:
+                        raise _Found(x)  # clearly positive: stop optimising, go check
+                    return -margin
+
+                try:
+                    sol = minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 1500, "xatol": 1e-4, "fatol": 1e-6})
+                    x, margin = sol.x, -sol.fun
+                except _Found as found:
+                    x, margin = found.x, enough
+                if margin > 0:
+                    verdict = accept(np.vstack([q0, x.reshape(m, 6), lift]))
+                    if verdict is not None:
+                        return verdict, m
+    return None, 0
 
 
 def find_path(
@@ -223,8 +257,6 @@ def find_path(
     two ends lie in different classes ``(sign c3, sign B)`` no path can exist (a factor
     must change sign on the way): ``"impossible"``, with the factor named.
     """
-    from scipy.optimize import minimize
-
     q0 = np.asarray(q_from, dtype=float)
     q1 = np.asarray(q_to, dtype=float)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
@@ -234,42 +266,33 @@ def find_path(
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
         return PathResult("impossible", "the factor B has opposite signs at the ends")
-    sign = float(np.sign(robot.det_jacobian(q0)))
-    tried = []
-    for lift in _lifts(q0, q1):
+    lifts = list(_lifts(q0, q1))
+    for lift in lifts:
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
             return PathResult("certified", "linear path", cert)
-        tried.append(lift)
-    base = tried[0]
+    base = lifts[0]
     mid = (q0 + base) / 2
     for shift in (0.1, -0.1, 0.25, -0.25, 0.5, -0.5, 1.0, -1.0):
-        W = np.stack([q0, mid + [shift, 0, 0, 0, 0, 0], base])
-        cert = certify_path(robot, W)
+        cert = certify_path(robot, np.stack([q0, mid + [shift, 0, 0, 0, 0, 0], base]))
         if cert.certified:
             return PathResult("certified", f"paper's adjustment: midpoint shifted by {shift:+g} rad in theta1", cert)
-    rng = np.random.default_rng(seed)
-    enough = 0.02 * robot.a2 * det_scale(robot)  # a margin worth certifying right away
-    for m in range(1, max_waypoints + 1):
-        lam = np.linspace(0, 1, m + 2)[1:-1, None]
-        for lift in tried[:3]:
-            straight = q0 + lam * (lift - q0)
-            for r in range(restarts):
-                x0 = (straight + (rng.normal(scale=0.5, size=straight.shape) if r else 0.0)).ravel()
 
-                def objective(x, lift=lift):
-                    margin = _margin_along(robot, np.vstack([q0, x.reshape(m, 6), lift]), sign)
-                    if margin > enough:
-                        raise _Found(x)  # clearly positive: stop optimising, go certify
-                    return -margin
+    def accept(W):
+        cert = certify_path(robot, W)
+        return cert if cert.certified else None
 
-                try:
-                    sol = minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 1500, "xatol": 1e-4, "fatol": 1e-6})
-                    x, margin = sol.x, -sol.fun
-                except _Found as found:
-                    x, margin = found.x, enough
-                if margin > 0:
-                    cert = certify_path(robot, np.vstack([q0, x.reshape(m, 6), lift]))
-                    if cert.certified:
-                        return PathResult("certified", f"{m} optimised waypoint(s)", cert)
+    cert, m = search_waypoints(
+        lambda q, dq, lam: _det_along(robot, q, dq, lam),
+        accept,
+        q0,
+        lifts[:3],
+        float(np.sign(robot.det_jacobian(q0))),
+        0.02 * robot.a2 * det_scale(robot),
+        max_waypoints,
+        restarts,
+        seed,
+    )
+    if cert is not None:
+        return PathResult("certified", f"{m} optimised waypoint(s)", cert)
     return PathResult("not_found", "no certified path found by the search (none is proven impossible)")

@@ -26,11 +26,12 @@ class PinocchioModels:
         return self.model.createData()
 
 
-def models_from_urdf_string(xml: str, tool_frame: str = "tool0") -> PinocchioModels:
-    """Build model and geometry models from URDF text (primitive geometry only, no mesh dir)."""
+def models_from_urdf_string(xml: str, tool_frame: str = "tool0", package_dirs: list[str] | None = None) -> PinocchioModels:
+    """Build model and geometry models from URDF text; ``package_dirs`` resolve ``package://`` meshes."""
     model = pin.buildModelFromXML(xml)
-    visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
-    collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION)
+    dirs = list(package_dirs or [])
+    visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL, package_dirs=dirs)
+    collision = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION, package_dirs=dirs)
     if not model.existFrame(tool_frame):
         raise ValueError(f"URDF has no frame named {tool_frame!r}")
     return PinocchioModels(model, visual, collision, model.getFrameId(tool_frame))
