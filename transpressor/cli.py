@@ -174,6 +174,31 @@ def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> 
         click.echo(f"wrote {plot}", err=True)
 
 
+@main.command()
+@robot_options
+@click.option("--grid", "grid_n", type=int, default=40, show_default=True, help="Grid size over (a2/d4, a5/d4).")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of the three regions.")
+def conditions(robot: Transpressor, grid_n: int, plot: Path | None) -> None:
+    """Sect. 4 proof conditions (paper's and corrected) vs the certified linear path."""
+    from .conditions import check, grid, plot_grid
+
+    rep = check(robot)
+    click.echo(
+        f"a2={robot.a2:g} d4={robot.d4:g} a5={robot.a5:g}: paper's conditions {rep.paper}, corrected {rep.corrected} "
+        f"(margin {rep.corrected_margin:.4g}), linear path certified {rep.certified}"
+    )
+    a2s, a5s = np.linspace(1.05, 4.0, grid_n), np.linspace(0.02, 1.5, grid_n)
+    v = grid(a2s, a5s)
+    click.echo(
+        f"grid {grid_n}x{grid_n} (d4 = 1): paper {v['paper'].mean():.1%}, corrected {v['corrected'].mean():.1%}, "
+        f"certified {v['certified'].mean():.1%}; corrected but not certified: {int((v['corrected'] & ~v['certified']).sum())}"
+    )
+    if plot is not None:
+        plot.parent.mkdir(parents=True, exist_ok=True)
+        plot_grid(a2s, a5s, v, plot)
+        click.echo(f"wrote {plot}", err=True)
+
+
 @main.command("compare-ur5")
 @click.option("--poses", "n_poses", type=int, default=3, show_default=True, help="Random reachable UR5 poses.")
 @click.option("--starts", type=int, default=400, show_default=True, help="Multi-start Newton starts per UR5 pose.")
@@ -209,6 +234,10 @@ def demo(robot: Transpressor, out_dir: Path) -> None:
     click.echo("\nPaper pose, Eq. (endeffectorpose) with p_Ez = sqrt(5):")
     click.echo(np.array2string(T, precision=6, suppress_small=True))
     click.echo(robot.ik(T).table())
+    from .cusp import cusp_report, format_report
+
+    click.echo("\nSect. 4, singularity-free changes of solution:")
+    click.echo(format_report(cusp_report(robot, progress=True)))
 
 
 if __name__ == "__main__":
