@@ -16,9 +16,15 @@ import numba
 _PKG = Path(__file__).resolve().parent
 
 
+# Every module that defines or calls compiled kernels; editing anything else (CLI, viewer,
+# analysis on top) keeps the cache.
+_KERNEL_SOURCES = ("_jit.py", "dh.py", "poses.py", "ik")
+
+
 def _source_hash() -> str:
     h = hashlib.sha1()
-    for path in sorted(_PKG.rglob("*.py")):
+    paths = [p for name in _KERNEL_SOURCES for p in ([_PKG / name] if name.endswith(".py") else (_PKG / name).rglob("*.py"))]
+    for path in sorted(paths):
         h.update(path.relative_to(_PKG).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]

@@ -140,6 +140,47 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 
 @main.command()
 @robot_options
+@pose_options
+@click.option("--layout", type=click.Choice(["overlay", "grid"]), default="overlay", show_default=True)
+@click.option("--path", "path_ij", type=int, nargs=2, default=None, help="Animate the certified path between solutions I J.")
+@click.option("--html", "html", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write a self-contained offline HTML.")
+@click.option("--no-server", is_flag=True, help="Do not keep serving: write --html and exit.")
+def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool) -> None:
+    """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
+    from .poses import as_pose_batch
+    from .viz import show_solutions
+
+    try:
+        T = as_pose_batch(poses[0])[0][0]
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
+    if no_server and html is None:
+        raise click.UsageError("--no-server needs --html FILE")
+    try:
+        v = show_solutions(robot, T, layout=layout, path=tuple(path_ij) if path_ij else None)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
+    for m in v.messages:
+        click.echo(m)
+    for node in v.nodes:
+        click.echo(f"  {node}")
+    if html is not None:
+        html.parent.mkdir(parents=True, exist_ok=True)
+        html.write_text(v.static_html())
+        click.echo(f"offline viewer written to {html}")
+    if not no_server:
+        click.echo(f"meshcat viewer at {v.viewer.url()}  (Ctrl-C to stop)")
+        import time
+
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
+
+
+@main.command()
+@robot_options
 @click.option("--family", type=click.Choice(["zaxis", "vertical"]), required=True, help="Which closed-form family.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("counts.png"), show_default=True)
 @click.option("--resolution", type=int, default=400, show_default=True, help="Grid size of the plot.")
@@ -222,7 +263,8 @@ def compare_ur5(n_poses: int, starts: int) -> None:
 @main.command()
 @robot_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)
-def demo(robot: Transpressor, out_dir: Path) -> None:
+@click.option("--serve", is_flag=True, help="Also serve the viewer live until Ctrl-C.")
+def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
     """The main job on the given robot (default: the paper's a2=3, d4=2, a5=1/2)."""
     ctx = click.get_current_context()
     ctx.invoke(info, a2=robot.a2, d4=robot.d4, a5=robot.a5, d1=robot.d1)
@@ -238,6 +280,21 @@ def demo(robot: Transpressor, out_dir: Path) -> None:
 
     click.echo("\nSect. 4, singularity-free changes of solution:")
     click.echo(format_report(cusp_report(robot, progress=True)))
+    from .viz import show_solutions
+
+    v = show_solutions(robot, T, layout="grid")
+    html = out_dir / "viewer.html"
+    html.write_text(v.static_html())
+    click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
+    if serve:
+        click.echo(f"live viewer at {v.viewer.url()}  (Ctrl-C to stop)")
+        import time
+
+        try:
+            while True:
+                time.sleep(3600)
+        except KeyboardInterrupt:
+            pass
 
 
 if __name__ == "__main__":
