@@ -49,9 +49,11 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     Ts = robot.fk(rng.uniform(-np.pi, np.pi, (args.poses, 6)))
     sub = Ts[: args.oracle_poses]
-    # Warm up the compiled kernels (JIT or cache load) outside the timings.
+    # Warm up every compiled kernel (JIT or cache load) outside the timings.
     for m in ("exact", "sampling"):
         solve_arrays(robot.table, Ts[:2], m)
+    robot.ik_batch(Ts[:2])
+    robot.ik(Ts[0])
 
     print(f"transpressor IK benchmark, {args.poses} random poses of the default robot (a2=3, d4=2, a5=1/2)")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used; python {platform.python_version()}")
