@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from ..dh import fk, wrap_angle
+from ..dh import fk, frames, wrap_angle
 from .polish import RESIDUAL_TOL
 from .regional import planar_2r, regional_branch
 from .wrist import wrist_angles
@@ -54,10 +54,7 @@ def family_of(T: np.ndarray, tol: float = FAMILY_TOL) -> str | None:
 
 
 def _t4(table, t1, t2, t3):
-    q = np.array([t1, t2, t3, 0.0, 0.0, 0.0])
-    from ..dh import frames
-
-    return frames(q, table)[3]
+    return frames(np.array([t1, t2, t3, 0.0, 0.0, 0.0]), table)[3]
 
 
 def _arm(table, TE, t1, t2, t3):
