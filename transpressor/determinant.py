@@ -14,7 +14,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._jit import njit
 from .dh import as_joint_batch
+
+
+@njit(cache=True)
+def bracket(c2, s2, c3, s3, c4, s5, a2, d4, a5):
+    """``B`` from the sines and cosines of the joint angles; scalars or arrays alike.
+
+    The one implementation of the bracket: used by :func:`det_factor_bracket`, the label
+    kernel of the IK and the path certifier.
+    """
+    return ((s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
 
 
 def _trig(q):
@@ -35,9 +46,7 @@ def det_factor_c3(q) -> np.ndarray:
 def det_factor_bracket(a2: float, d4: float, a5: float, q) -> np.ndarray:
     """Second factor ``B(theta)`` of ``det J = -a2 c3 B``."""
     c, s, _, single = _trig(q)
-    c2, c3, c4, c5 = c[:, 1], c[:, 2], c[:, 3], c[:, 4]
-    s2, s3, s5 = s[:, 1], s[:, 2], s[:, 4]
-    b = ((s3 * d4**2 - a2 * d4) * s5 + a5 * (a2 * c4**2 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
+    b = bracket(c[:, 1], s[:, 1], c[:, 2], s[:, 2], c[:, 3], s[:, 4], float(a2), float(d4), float(a5))
     return _out(b, single)
 
 

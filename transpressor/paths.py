@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .determinant import bracket
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 
@@ -77,12 +78,13 @@ def _det_along(robot: Transpressor, q0: np.ndarray, dq: np.ndarray, lam: np.ndar
     t = q0[None, 1:5] + lam[:, None] * dq[None, 1:5]
     c2, c3, c4, c5 = np.cos(t[:, 0]), np.cos(t[:, 1]), np.cos(t[:, 2]), np.cos(t[:, 3])
     s2, s3, s4, s5 = np.sin(t[:, 0]), np.sin(t[:, 1]), np.sin(t[:, 2]), np.sin(t[:, 3])
-    X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
-    Y = d4 * c3 * (s5 * d4 + a5)
-    b = X * c2 + Y * s2
+    b = bracket(c2, s2, c3, s3, c4, s5, a2, d4, a5)
     det = -a2 * c3 * b
     if not derivative:
         return det
+    # B = X c2 + Y s2: the partial derivatives of the same expression.
+    X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
+    Y = d4 * c3 * (s5 * d4 + a5)
     db2 = -X * s2 + Y * c2
     db3 = (c3 * d4 * d4 * s5 + a5 * d4 * c3) * c2 - d4 * s3 * (s5 * d4 + a5) * s2
     db4 = -2.0 * a5 * a2 * c4 * s4 * c2

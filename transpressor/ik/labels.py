@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
+from ..determinant import bracket
 from ..dh import frames_into
 
 SINGULAR_TOL = 1e-9  # |c3| and |B| / (a2 + d4 + a5)^2 below this: on the singular set
@@ -45,9 +46,8 @@ def _labels_kernel(q, table):
         r3 = hx * p3x + hy * p3y
         r5 = hx * p5x + hy * p5y
         out[n, 1] = _sign(r5 * p3z - p5z * r3, 1e-9 * scale * scale)
-        c2, c3, c4 = np.cos(q[n, 1]), np.cos(q[n, 2]), np.cos(q[n, 3])
-        s2, s3, s5 = np.sin(q[n, 1]), np.sin(q[n, 2]), np.sin(q[n, 4])
-        b = ((s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
+        c3 = np.cos(q[n, 2])
+        b = bracket(np.cos(q[n, 1]), np.sin(q[n, 1]), c3, np.sin(q[n, 2]), np.cos(q[n, 3]), np.sin(q[n, 4]), a2, d4, a5)
         out[n, 2] = _sign(c3, SINGULAR_TOL)
         out[n, 3] = _sign(b, SINGULAR_TOL * scale * scale)
     return out
