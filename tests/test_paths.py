@@ -91,3 +91,13 @@ def test_bad_waypoints():
         certify_path(r, np.zeros((1, 6)))
     with pytest.raises(ValueError):
         certify_path(r, np.full((2, 6), np.nan))
+
+
+def test_sample_polyline_hits_the_waypoints_and_stays_on_the_segments():
+    from transpressor.paths import sample_polyline
+
+    W = random_q(3, 89)
+    pts = sample_polyline(W, 9)  # t = 0, 1/8, ..., 1: waypoints at t = 0, 1/2, 1
+    np.testing.assert_allclose(pts[[0, 4, 8]], W)
+    np.testing.assert_allclose(pts[2], (W[0] + W[1]) / 2)
+    np.testing.assert_allclose(pts[6], (W[1] + W[2]) / 2)

@@ -76,6 +76,18 @@ def pose_options(f):
     return wrapper
 
 
+def _serve_until_interrupted(url: str) -> None:
+    """Keep this process (and its meshcat server) alive until Ctrl-C."""
+    import time
+
+    click.echo(f"live meshcat viewer at {url}  (Ctrl-C to stop)")
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="transpressor")
 def main() -> None:
@@ -169,14 +181,7 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
         html.write_text(v.static_html())
         click.echo(f"offline viewer written to {html}")
     if not no_server:
-        click.echo(f"meshcat viewer at {v.viewer.url()}  (Ctrl-C to stop)")
-        import time
-
-        try:
-            while True:
-                time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
+        _serve_until_interrupted(v.viewer.url())
 
 
 @main.command()
@@ -287,14 +292,7 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
     html.write_text(v.static_html())
     click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
     if serve:
-        click.echo(f"live viewer at {v.viewer.url()}  (Ctrl-C to stop)")
-        import time
-
-        try:
-            while True:
-                time.sleep(3600)
-        except KeyboardInterrupt:
-            pass
+        _serve_until_interrupted(v.viewer.url())
 
 
 if __name__ == "__main__":

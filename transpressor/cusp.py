@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .paths import certify_path, find_path
+from .paths import certify_path, find_path, sample_polyline
 from .poses import paper_pose
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
@@ -115,10 +115,7 @@ def plot_paths(robot: Transpressor, rep: dict, path) -> None:
         if p["status"] != "certified":
             continue
         k = rep["solutions"][p["i"]]["class"]
-        W = np.array(p["waypoints"])
-        seg = np.minimum((t * (len(W) - 1)).astype(int), len(W) - 2)
-        lam = t * (len(W) - 1) - seg
-        q = W[seg] + lam[:, None] * (W[seg + 1] - W[seg])
+        q = sample_polyline(np.array(p["waypoints"]), len(t))
         c3, b = robot.det_factors(q)
         for row, (vals, label) in enumerate(((robot.det_jacobian(q), "det J"), (c3, "c3"), (b, "B"))):
             ax = axes[row, int(k)]

@@ -191,6 +191,15 @@ class _Found(Exception):
         self.x = np.array(x)
 
 
+def sample_polyline(waypoints: np.ndarray, n: int) -> np.ndarray:
+    """``n`` joint vectors at equally spaced path parameters ``t`` in ``[0, 1]`` (segments of equal length in ``t``)."""
+    W = np.asarray(waypoints, dtype=float)
+    t = np.linspace(0, 1, n)
+    seg = np.minimum((t * (len(W) - 1)).astype(int), len(W) - 2)
+    lam = t * (len(W) - 1) - seg
+    return W[seg] + lam[:, None] * (W[seg + 1] - W[seg])
+
+
 def shortest_lift(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     """``q_to + 2 pi k`` with each joint moving by at most ``pi`` from ``q_from``."""
     d = np.mod(np.asarray(q_to) - q_from + np.pi, 2 * np.pi) - np.pi

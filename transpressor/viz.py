@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from .paths import find_path
+from .paths import find_path, sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
 
@@ -158,11 +158,7 @@ def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames
     if result.status != "certified":
         view.messages.append(f"no certified path between solutions {i} and {j}: {result.reason}")
         return False
-    W = result.certificate.waypoints
-    t = np.linspace(0, 1, frames)
-    seg = np.minimum((t * (len(W) - 1)).astype(int), len(W) - 2)
-    lam = t * (len(W) - 1) - seg
-    qs = W[seg] + lam[:, None] * (W[seg + 1] - W[seg])
+    qs = sample_polyline(result.certificate.waypoints, frames)
     v = view.visualizers[i]
     off = tf.translation_matrix(view.offsets[i])
     anim = meshcat.animation.Animation(default_framerate=30)

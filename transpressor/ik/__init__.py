@@ -32,10 +32,10 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
         if int(n) < 3:
             raise ValueError(f"sampling needs n >= 3 circle samples, got {n}")
         return solve_batch_sampling(Ts, table, int(n))
-    raise ValueError(f"unknown IK method {method!r}; choose one of {METHODS}")
+    raise ValueError(f"unknown batch IK method {method!r}; choose 'exact' or 'sampling'")
 
 
-def _result(table, Ts, i, q, r, labels, infinite, method, names=None) -> IKResult:
+def _result(Ts, i, q, r, labels, infinite, method, names=None) -> IKResult:
     return IKResult(
         q=q, residuals=r, labels=labels, infinite=bool(infinite), method=method, pose=Ts[i],
         config_names=None if names is None else tuple(names),
@@ -55,7 +55,7 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50) -> list[IK
     out: list[IKResult | None] = [None] * len(Ts)
     for i in np.flatnonzero(closed):
         q, r, names, inf = solve_analytic_pose(table, Ts[i])
-        out[i] = _result(table, Ts, i, q, r, configuration_labels(q, table), inf, "analytic", names)
+        out[i] = _result(Ts, i, q, r, configuration_labels(q, table), inf, "analytic", names)
     rest = np.flatnonzero(~closed)
     if len(rest):
         numeric = "sampling" if method == "sampling" else "exact"
@@ -66,7 +66,7 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50) -> list[IK
         bounds = np.concatenate([[0], np.cumsum(cnt)])
         for k, i in enumerate(rest):
             sl = slice(bounds[k], bounds[k + 1])
-            out[i] = _result(table, Ts, i, flat_q[sl], flat_r[sl], labels[sl], inf[k], numeric)
+            out[i] = _result(Ts, i, flat_q[sl], flat_r[sl], labels[sl], inf[k], numeric)
     return out  # type: ignore[return-value]
 
 
