@@ -20,3 +20,12 @@ def random_q(n: int, seed: int) -> np.ndarray:
 @pytest.fixture(scope="session")
 def robot() -> Transpressor:
     return Transpressor()
+
+
+@pytest.fixture(scope="session")
+def dask_scheduler():
+    """Address of a 2-worker dask LocalCluster, shared by the tests that use an existing cluster."""
+    from distributed import LocalCluster  # a runtime dependency: no skip if it is missing
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        yield cluster.scheduler_address

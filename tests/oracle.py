@@ -51,6 +51,20 @@ def poe_fk_and_jacobian(screws, q):
     return RE, pE, J
 
 
+def _newton_step(screws, q, T, damp):
+    RE, pE, J = poe_fk_and_jacobian(screws, q)
+    e = np.zeros((len(q), 6))
+    e[:, :3] = T[:3, 3] - pE
+    e[:, 3:] = 0.5 * np.cross(np.swapaxes(RE, 1, 2), T[:3, :3].T).sum(axis=1)
+    A = np.swapaxes(J, 1, 2) @ J + damp * np.eye(6)
+    return np.linalg.solve(A, np.einsum("nji,nj->ni", J, e)[..., None])[..., 0]
+
+
+def _residual(screws, q, T):
+    RE, pE, _ = poe_fk_and_jacobian(screws, q)
+    return np.linalg.norm(pE - T[:3, 3], axis=1) + np.linalg.norm(RE - T[:3, :3], axis=(1, 2))
+
+
 def multistart_solutions(robot, T, starts=2000, iters=60, seed=0, tol=1e-10):
     """Distinct solutions of pose T found from ``starts`` uniform random starts."""
     screws = screw_model(robot)
@@ -58,18 +72,17 @@ def multistart_solutions(robot, T, starts=2000, iters=60, seed=0, tol=1e-10):
     q = rng.uniform(-np.pi, np.pi, (starts, 6))
     lam = 1e-3
     for it in range(iters):
-        RE, pE, J = poe_fk_and_jacobian(screws, q)
-        e = np.zeros((len(q), 6))
-        e[:, :3] = T[:3, 3] - pE
-        e[:, 3:] = 0.5 * np.cross(np.swapaxes(RE, 1, 2), T[:3, :3].T).sum(axis=1)
-        damp = lam if it < iters - 10 else 1e-12
-        A = np.swapaxes(J, 1, 2) @ J + damp * np.eye(6)
-        dq = np.linalg.solve(A, np.einsum("nji,nj->ni", J, e)[..., None])[..., 0]
+        dq = _newton_step(screws, q, T, lam if it < iters - 10 else 1e-12)
         step = np.linalg.norm(dq, axis=1, keepdims=True)
         q = q + dq * np.minimum(1.0, 0.5 / np.maximum(step, 1e-300))
-    RE, pE, _ = poe_fk_and_jacobian(screws, q)
-    res = np.linalg.norm(pE - T[:3, 3], axis=1) + np.linalg.norm(RE - T[:3, :3], axis=(1, 2))
-    good = q[res < tol]
+    # Near a singularity (a pose close to a count border) Newton converges slowly and the
+    # end points of one solution scatter by ~tol / sigma_min, far more than the 1e-6 used to
+    # tell solutions apart: polish the near-converged ones undamped before de-duplicating.
+    res = _residual(screws, q, T)
+    q = q[res < 1e-6]
+    for _ in range(10):
+        q = q + _newton_step(screws, q, T, 1e-14)
+    good = q[_residual(screws, q, T) < tol]
     good = np.mod(good + np.pi, 2 * np.pi) - np.pi
     sols: list[np.ndarray] = []
     for g in good:

@@ -76,6 +76,46 @@ def pose_options(f):
     return wrapper
 
 
+def engine_options(f):
+    """``--workers N`` / ``--scheduler ADDR`` and the chunk store; passed on as ``engine``, ``store``."""
+
+    @click.option("--workers", type=click.IntRange(min=1), default=None, help="Run on a new dask LocalCluster with N worker processes.")
+    @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Run on an existing dask.distributed cluster.")
+    @click.option(
+        "--store", type=click.Path(file_okay=False, path_type=Path), default=None,
+        help="Directory for finished chunks (default: OUTPUT's name + '.chunks'); a rerun resumes from it.",
+    )
+    @click.option("--fresh", is_flag=True, help="Discard chunks of an earlier run instead of resuming.")
+    @click.option("--keep-chunks", is_flag=True, help="Keep the chunk store after success (default: remove it).")
+    @functools.wraps(f)
+    def wrapper(workers, scheduler, store, fresh, keep_chunks, output, **kw):
+        from .chunked import Engine
+
+        try:
+            engine = Engine(workers=workers, scheduler=scheduler)
+        except ValueError as exc:
+            raise click.UsageError(str(exc)) from exc
+        store = store or output.with_name(output.stem + ".chunks")
+        if fresh:
+            import shutil
+
+            shutil.rmtree(store, ignore_errors=True)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        click.echo(f"engine: {engine.describe()}; chunks in {store}", err=True)
+        try:
+            f(engine=engine, store=store, output=output, **kw)
+        except ValueError as exc:  # bad ranges, or a store of another job (StoreMismatch)
+            raise click.ClickException(str(exc)) from exc
+        except KeyboardInterrupt:
+            raise click.ClickException(f"interrupted; finished chunks are kept in {store}, rerun the same command to resume")
+        if not keep_chunks:
+            import shutil
+
+            shutil.rmtree(store, ignore_errors=True)
+
+    return wrapper
+
+
 def _serve_until_interrupted(url: str) -> None:
     """Keep this process (and its meshcat server) alive until Ctrl-C."""
     import time
@@ -198,6 +238,79 @@ def counts(robot: Transpressor, family: str, output: Path, resolution: int) -> N
     if family == "zaxis":
         click.echo("count changes at p_Ez = " + ", ".join(f"{b:.4f}" for b in zaxis_borders(robot)))
     click.echo(f"wrote {output}")
+
+
+def _map_orientation(rpy, family) -> tuple[np.ndarray, str]:
+    if family is not None and rpy is not None:
+        raise click.UsageError("give --rpy or --family, not both")
+    if family == "vertical":
+        return np.eye(3), "vertical z_E (Sect. 3.3 family)"
+    if family == "horizontal":
+        # Eq. (endeffectorpose)'s orientation: x_E = -z1, z_E = x1 (Sect. 3.4 on the z1 axis).
+        return paper_pose()[:3, :3], "orientation of Eq. (endeffectorpose): z_E = x1, x_E = -z1"
+    rpy = rpy if rpy is not None else (0.3, 0.5, 0.7)
+    return pose_from_xyz_rpy((0, 0, 0), rpy)[:3, :3], f"fixed orientation rpy = ({rpy[0]:g}, {rpy[1]:g}, {rpy[2]:g})"
+
+
+@main.command("map")
+@robot_options
+@click.option("--plane", type=click.Choice(["xz", "yz", "xy"]), default="xz", show_default=True, help="Workspace slice plane.")
+@click.option("--offset", type=float, default=0.0, show_default=True, help="Position of the plane along its normal axis.")
+@click.option("--rpy", type=float, nargs=3, default=None, help="Fixed orientation (rad), R = Rz(y) Ry(p) Rx(r) [default 0.3 0.5 0.7].")
+@click.option(
+    "--family", type=click.Choice(["vertical", "horizontal"]), default=None,
+    help="Fixed orientation of a paper family: vertical z_E (Sect. 3.3) or Eq. (endeffectorpose)'s (Sect. 3.4).",
+)
+@click.option("--at", "at_xyz", type=float, nargs=3, default=None, help="Orientation slice instead: fixed position X Y Z, z_E over the sphere.")
+@click.option("--resolution", type=click.IntRange(min=2), default=400, show_default=True, help="Grid points per side (orientation: polar rows; azimuth gets twice as many).")
+@click.option("--extent", type=float, nargs=4, default=None, help="Workspace window U_LO U_HI V_LO V_HI [default: the reach].")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/map.png"), show_default=True, help="PNG; the counts go next to it as .npz.")
+@engine_options
+def count_map_cmd(robot: Transpressor, plane, offset, rpy, family, at_xyz, resolution, extent, output: Path, engine, store) -> None:
+    """Map the number of IKS over a workspace slice or over z_E directions (exact solver, on Dask)."""
+    from .maps import count_map, orientation_spec, plot_map, workspace_spec
+
+    if at_xyz is not None:
+        if rpy is not None or family is not None or extent is not None:
+            raise click.UsageError("--at (an orientation slice) takes no --rpy, --family or --extent")
+        spec = orientation_spec(robot, at_xyz, resolution)
+    else:
+        R, label = _map_orientation(rpy, family)
+        spec = workspace_spec(robot, R, plane, offset, resolution, tuple(extent) if extent else None, label)
+    cmap = count_map(spec, engine=engine, store=store)
+    npz = output.with_suffix(".npz")
+    cmap.save(npz)
+    plot_map(cmap, output)
+    hist = cmap.histogram()
+    click.echo(f"{cmap.count.size} poses: " + ", ".join(f"{k} IKS: {v}" for k, v in hist.items())
+               + (f"; continua: {int(cmap.infinite.sum())}" if cmap.infinite.any() else ""))
+    click.echo(f"wrote {output} and {npz}")
+
+
+@main.command()
+@click.option("--grid", "grid_n", type=click.IntRange(min=1), default=20, show_default=True, help="Designs per axis.")
+@click.option("--a2-range", type=float, nargs=2, default=(1.05, 4.0), show_default=True, help="a2/d4 from, to.")
+@click.option("--a5-range", type=float, nargs=2, default=(0.02, 1.5), show_default=True, help="a5/d4 from, to.")
+@click.option("--poses", type=click.IntRange(min=1), default=2000, show_default=True, help="Sample poses per design (the same unit-scale sample for all).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/sweep.png"), show_default=True, help="PNG of the heat maps; data next to it as .npz.")
+@engine_options
+def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) -> None:
+    """Sweep designs (a2/d4, a5/d4) with d4 = 1: largest IKS count, share of 16, Sect. 4 path certified."""
+    from .sweep import SweepSpec, design_sweep, plot_sweep
+
+    spec = SweepSpec((a2_range[0], a2_range[1], grid_n), (a5_range[0], a5_range[1], grid_n), poses, seed)
+    res = design_sweep(spec, engine=engine, store=store)
+    npz = output.with_suffix(".npz")
+    res.save(npz)
+    plot_sweep(res, output)
+    mx = res.max_count
+    click.echo(
+        f"{mx.size} designs x {poses} poses: largest count 16 in {np.mean(mx == 16):.1%} of designs, "
+        f"max over all {int(mx.max())}; linear path certified in {res.certified.mean():.1%} "
+        f"(right-angle pose exists in {res.right_angle.mean():.1%})"
+    )
+    click.echo(f"wrote {output} and {npz}")
 
 
 @main.command()
