@@ -64,3 +64,13 @@ def test_engine_validation():
     with pytest.raises(ValueError, match=">= 1"):
         Engine(workers=0)
     assert "in-process" in Engine().describe() and "2 worker" in Engine(workers=2).describe()
+
+
+def test_remove_store_deletes_only_its_own_files(tmp_path):
+    from transpressor.chunked import remove_store
+
+    run_chunks(square, [2, 3], store=ChunkStore(tmp_path, {"what": "squares"}), progress=False)
+    (tmp_path / "mine.txt").write_text("keep me")
+    remove_store(tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["mine.txt"]
+    remove_store(tmp_path / "missing")  # no error

@@ -21,7 +21,6 @@ import contextlib
 import json
 import logging
 import os
-import shutil
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,8 +88,17 @@ class ChunkStore:
         np.savez(tmp, **result)
         os.replace(tmp, self._file(i))
 
-    def remove(self) -> None:
-        shutil.rmtree(self.path, ignore_errors=True)
+
+
+def remove_store(path: Path) -> None:
+    """Delete a chunk store: only its own files (``--store`` may name a directory that holds more)."""
+    path = Path(path)
+    if not path.is_dir():
+        return
+    for f in [path / "job.json", *path.glob("chunk_*.npz"), *path.glob(".chunk_*.npz")]:
+        f.unlink(missing_ok=True)
+    with contextlib.suppress(OSError):
+        path.rmdir()  # only if nothing else is in it
 
 
 @contextlib.contextmanager

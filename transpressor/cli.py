@@ -89,7 +89,7 @@ def engine_options(f):
     @click.option("--keep-chunks", is_flag=True, help="Keep the chunk store after success (default: remove it).")
     @functools.wraps(f)
     def wrapper(workers, scheduler, store, fresh, keep_chunks, output, **kw):
-        from .chunked import Engine
+        from .chunked import Engine, remove_store
 
         try:
             engine = Engine(workers=workers, scheduler=scheduler)
@@ -97,9 +97,7 @@ def engine_options(f):
             raise click.UsageError(str(exc)) from exc
         store = store or output.with_name(output.stem + ".chunks")
         if fresh:
-            import shutil
-
-            shutil.rmtree(store, ignore_errors=True)
+            remove_store(store)
         output.parent.mkdir(parents=True, exist_ok=True)
         click.echo(f"engine: {engine.describe()}; chunks in {store}", err=True)
         try:
@@ -109,9 +107,7 @@ def engine_options(f):
         except KeyboardInterrupt:
             raise click.ClickException(f"interrupted; finished chunks are kept in {store}, rerun the same command to resume")
         if not keep_chunks:
-            import shutil
-
-            shutil.rmtree(store, ignore_errors=True)
+            remove_store(store)
 
     return wrapper
 
