@@ -7,7 +7,6 @@ from click.testing import CliRunner
 from matplotlib.colors import to_rgb
 from matplotlib.image import imread
 
-from transpressor import Transpressor
 from transpressor.chunked import Engine
 from transpressor.cli import main
 from transpressor.maps import (

@@ -78,7 +78,7 @@ def sweep_designs(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]
     from .ik import solve_arrays
 
     spec_dict, start, stop = arg
-    spec = SweepSpec(**{k: tuple(v) if isinstance(v, list) else v for k, v in spec_dict.items()})
+    spec = SweepSpec(**spec_dict)
     a2s, a5s = spec.axes()
     unit = unit_sample(spec.poses, spec.seed)
     n = stop - start
