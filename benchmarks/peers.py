@@ -1,7 +1,8 @@
 """transpressor against its peers on the same 1,000 poses, side by side in one run (one core).
 
-    .venv/bin/pip install -e '.[peers]'          # ssik, ik-geo (not test dependencies)
-    .venv/bin/python benchmarks/peers.py [--poses 1000] [--newton1000-poses 100]
+    ./run peers [--poses 1000] [--newton1000-poses 100]
+    # = .venv/bin/pip install -e '.[test,peers]' (ssik, ik-geo: not test dependencies)
+    #   && .venv/bin/python benchmarks/peers.py ...
 
 Poses of the default robot (a2=3, d4=2, a5=1/2), five equal groups: generic (FK of random
 joints), vertical z_E (Sect. 3.3), on the z1 axis (Sect. 3.4), within 1e-7 of an 8/12 border

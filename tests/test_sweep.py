@@ -111,3 +111,32 @@ def test_cli_sweep_on_an_existing_cluster(tmp_path, dask_scheduler):
     assert r.exit_code == 0, r.output
     local = design_sweep(SweepSpec((1.05, 4.0, 3), (0.02, 1.5, 3), 8, 0), progress=False)
     assert np.array_equal(np.load(out.with_suffix(".npz"))["hist"], local.hist)
+
+
+@pytest.mark.parametrize("engine", [[], ["--workers", "2"]], ids=["in-process", "local-cluster"])
+def test_ctrl_c_keeps_chunks_and_the_rerun_resumes(tmp_path, engine):
+    """A real Ctrl-C (SIGINT to the whole process group, as a terminal sends it, so it also
+    reaches the cluster's workers) during `transpressor sweep`, then the same command again."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "sw.png"
+    cmd = [sys.executable, "-m", "transpressor.cli", "sweep", "--grid", "20", "--poses", "400", "-o", str(out), *engine]
+    store = tmp_path / "sw.chunks"
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 120
+    while len(list(store.glob("chunk_*.npz"))) < 2 and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "rerun the same command to resume" in err
+    kept = len(list(store.glob("chunk_*.npz")))
+    assert 2 <= kept < 400 // 20  # 20 chunks of 20 designs; the interrupt came before the end
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    ref = design_sweep(SweepSpec((1.05, 4.0, 20), (0.02, 1.5, 20), 400, 0), progress=False)
+    with np.load(out.with_suffix(".npz")) as z:
+        assert np.array_equal(z["hist"], ref.hist) and np.array_equal(z["certified"], ref.certified)

@@ -21,6 +21,9 @@ import contextlib
 import json
 import logging
 import os
+import signal
+import sys
+import threading
 import uuid
 from dataclasses import dataclass
 from pathlib import Path
@@ -143,6 +146,28 @@ def _run_distributed(func, todo, on_result, engine: Engine) -> None:
             on_result(index[fut.key], result)
 
 
+@contextlib.contextmanager
+def _stop_between_chunks() -> Iterator[Callable[[], bool]]:
+    """In-process runs: Ctrl-C stops at the next chunk boundary (a KeyboardInterrupt raised
+    inside a numba kernel surfaces as a SystemError instead); a second Ctrl-C interrupts at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield lambda: False
+        return
+    hit: list[bool] = []
+
+    def handler(signum, frame):
+        if hit:
+            raise KeyboardInterrupt
+        hit.append(True)
+        print("\nstopping after the running chunk (Ctrl-C again to abort now)", file=sys.stderr, flush=True)
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield lambda: bool(hit)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def run_chunks(
     func: Callable[[Any], ChunkResult],
     args: Sequence[Any],
@@ -173,15 +198,21 @@ def run_chunks(
         if store is not None:
             store.save(i, result)
         bar.update(1)
+        if stop_requested():
+            raise KeyboardInterrupt
 
-    try:
-        if todo:
-            if engine.workers is None and engine.scheduler is None:
+    local = engine.workers is None and engine.scheduler is None
+    # In-process, Ctrl-C waits for the chunk boundary. On a cluster the client only waits, so
+    # Ctrl-C raises at once: deferring it could wait forever, since a terminal's Ctrl-C also
+    # reaches (and stops) the LocalCluster's workers.
+    with _stop_between_chunks() if local else contextlib.nullcontext(lambda: False) as stop_requested:
+        try:
+            if todo and local:
                 _run_local(func, todo, on_result)
-            else:
+            elif todo:
                 _run_distributed(func, todo, on_result, engine)
-    finally:
-        bar.close()
+        finally:
+            bar.close()
     return results  # type: ignore[return-value]
 
 
