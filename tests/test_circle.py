@@ -49,10 +49,24 @@ def test_unsquared_branches_multiply_to_p():
         for phi in np.linspace(-3, 3, 11):
             okp, gp, _ = tangency_branch(TE, phi, 1.0, r.a2, r.d4, r.a5, r.d1)
             okm, gm, _ = tangency_branch(TE, phi, -1.0, r.a2, r.d4, r.a5, r.d1)
-            lhs, rhs, delta = tangency_terms(TE, phi, r.a2, r.d4, r.a5, r.d1)
+            lhs, rhs, delta, _bound = tangency_terms(TE, phi, r.a2, r.d4, r.a5, r.d1)
             if delta > 0:
                 assert okp and okm
                 np.testing.assert_allclose(gp * gm * 4 * r.d4**2, lhs - rhs, rtol=1e-9, atol=1e-9 * (abs(lhs) + 1))
+
+
+def test_bound_dominates_both_products_for_any_tangent():
+    """``bound`` replaces tc and tz by their largest possible sizes: it is >= each product."""
+    from scipy.spatial.transform import Rotation
+
+    for r in [Transpressor(), *random_designs(5, 68)]:
+        rng = np.random.default_rng(69)
+        for _ in range(200):
+            TE = np.eye(4)
+            TE[:3, :3] = Rotation.from_rotvec(rng.normal(size=3)).as_matrix()
+            TE[:3, 3] = rng.normal(size=3) * 2
+            lhs, rhs, delta, bound = tangency_terms(TE, rng.uniform(-np.pi, np.pi), r.a2, r.d4, r.a5, r.d1)
+            assert abs(lhs) <= bound * (1 + 1e-12) and abs(rhs) <= bound * (1 + 1e-12)
 
 
 def test_unsquared_sign_selects_the_branches_with_s_times_e_equal_minus_sigma():

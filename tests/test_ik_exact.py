@@ -188,6 +188,36 @@ def test_pose_with_a_continuum_of_solutions_is_flagged():
     assert len(multistart_solutions(r, T, starts=500)) > 16  # the oracle sees many distinct ones
 
 
+def _near_continuum(eps, flip, offset=0.0):
+    """p_E on (or ``offset`` off) the z1 axis, z_E = +-z1 tilted by ``eps`` about a horizontal axis."""
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec([eps * 0.6, eps * 0.8, 0.0]).as_matrix() @ (np.diag([1.0, -1.0, -1.0]) if flip else np.eye(3))
+    T[:3, 3] = [offset, 0.0, 2.236]
+    return T
+
+
+@pytest.mark.parametrize("flip", [False, True], ids=["z_E up", "z_E down"])
+@pytest.mark.parametrize("eps,offset", [(1.2e-16, 0.0), (1e-14, 0.0), (0.0, 1e-15), (1e-15, 1e-15)])
+def test_within_rounding_of_a_continuum_is_a_continuum(flip, eps, offset):
+    """Within rounding of the continuum family every point of a whole circle of configurations
+    reaches the pose to 1e-15: not a finite set (the polynomial is pure rounding noise there)."""
+    r = Transpressor()
+    res = r.ik(_near_continuum(eps, flip, offset), method="exact")
+    assert res.infinite and res.count == 0
+
+
+@pytest.mark.parametrize("flip", [False, True], ids=["z_E up", "z_E down"])
+def test_a_clear_tilt_from_the_continuum_is_finite_and_complete(flip):
+    r = Transpressor()
+    T = _near_continuum(1e-3, flip)
+    res = r.ik(T, method="exact")
+    assert not res.infinite and res.count > 0
+    oracle = multistart_solutions(r, T, starts=2000)
+    assert match(oracle, res.q).all() and match(res.q, oracle).all()
+
+
 def test_batch_equals_single_calls_and_is_deterministic():
     r = Transpressor(a2=2.5, d4=1.2, a5=0.4, d1=0.3)
     Ts = r.fk(random_q(30, 11))

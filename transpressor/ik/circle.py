@@ -51,7 +51,9 @@ def circle_frame(TE, phi, a5, d1):
 
 @njit(cache=True)
 def tangency_terms_cs(TE, c, s, a2, d4, a5, d1):
-    """The two products whose difference is ``P(phi)``, and ``Delta`` (reachability of ``p5``)."""
+    """The two products whose difference is ``P(phi)``, ``Delta`` (reachability of ``p5``), and
+    ``bound``: both products with ``|tc| <= |p|`` and ``|tz| <= 1`` put in, so ``|P| <= bound``
+    whatever the direction of the tangent."""
     px, py, h, tx, ty, tz = circle_frame_cs(TE, c, s, a5, d1)
     L2 = px * px + py * py + h * h
     tc = tx * px + ty * py + tz * h
@@ -59,7 +61,9 @@ def tangency_terms_cs(TE, c, s, a2, d4, a5, d1):
     k = L2 - a2 * a2 + d4 * d4
     lhs = (L2 - h * h) * k * k * tc * tc
     rhs = delta * (h * tc - L2 * tz) ** 2
-    return lhs, rhs, delta
+    lp = np.sqrt(L2)
+    bound = (L2 - h * h) * k * k * L2 + abs(delta) * (abs(h) * lp + L2) ** 2
+    return lhs, rhs, delta, bound
 
 
 @njit(cache=True)

@@ -35,6 +35,10 @@ BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
 NEWTON_ITERS = 10
 SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are one
 POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes identically
+# max|P| below this times its bound: near the continuum family (p_E on the z1 axis, z_E = +-z1)
+# P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
+# configurations reaches the pose to within the residual tolerance. Above it, P is accurate.
+CONTINUUM_ZERO = 1e-24
 
 
 @njit(cache=True, inline="always")
@@ -217,18 +221,20 @@ def solve_pose_exact(TE, table, Q, R):
     pmax = 0.0
     jmax = 0
     mag = 0.0
+    bound = 0.0
     reach = False
     for j in range(m):
-        lhs, rhs, delta = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
+        lhs, rhs, delta, bnd = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
         samples[j] = lhs - rhs
         mag = max(mag, abs(lhs) + abs(rhs))
+        bound = max(bound, bnd)
         if delta >= 0:
             reach = True
         if abs(samples[j]) > pmax:
             pmax = abs(samples[j])
             jmax = j
-    if pmax <= POLY_ZERO * mag or mag == 0.0:
-        # P == 0: every reachable point of S satisfies tangency, a continuum of IKS.
+    if pmax <= POLY_ZERO * mag or pmax <= CONTINUUM_ZERO * bound:
+        # P == 0 (to rounding): every reachable point of S satisfies tangency, a continuum of IKS.
         return 0, reach
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
