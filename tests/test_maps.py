@@ -80,6 +80,14 @@ def test_count_depends_on_the_line_of_z_E_only(robot):
     assert len(np.unique(c)) > 1  # the slice is not trivially constant
 
 
+def test_on_the_z1_axis_both_vertical_rows_are_continua(robot):
+    """theta = 0 is exactly vertical, theta = pi only to rounding (sin(pi) = 1.2e-16): both rows
+    are the continuum of Sect. 3.3 on the axis, and the z_E <-> -z_E symmetry holds on every row."""
+    m = count_map(orientation_spec(robot, (0.0, 0.0, 2.236), 12), progress=False)
+    assert m.infinite[0].all() and m.infinite[-1].all() and not m.infinite[1:-1].any()
+    assert np.array_equal(m.count, m.count[::-1])
+
+
 def test_map_bit_identical_on_two_local_workers_and_an_existing_cluster(robot, dask_scheduler):
     spec = workspace_spec(robot, GENERIC_R, "xz", resolution=48)
     local = count_map(spec, progress=False, rows_per_chunk=5)
