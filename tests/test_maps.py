@@ -9,8 +9,8 @@ from matplotlib.image import imread
 
 from transpressor.chunked import Engine
 from transpressor.cli import main
+from transpressor.counts import COUNT_COLOURS
 from transpressor.maps import (
-    COLOURS,
     CountMap,
     MapSpec,
     count_map,
@@ -117,7 +117,7 @@ def test_plot_shows_the_present_counts(robot, tmp_path):
     plot_map(m, tmp_path / "m.png")
     img = imread(tmp_path / "m.png")[..., :3]
     for k in m.histogram():
-        assert np.any(np.all(np.abs(img - to_rgb(COLOURS[k])) < 0.02, axis=-1)), k
+        assert np.any(np.all(np.abs(img - to_rgb(COUNT_COLOURS[k])) < 0.02, axis=-1)), k
     o = count_map(orientation_spec(robot, (0.0, 0.0, 1.5), 20), progress=False)
     plot_map(o, tmp_path / "o.png")
     assert imread(tmp_path / "o.png").shape[1] > imread(tmp_path / "o.png").shape[0]

@@ -12,6 +12,9 @@ import numpy as np
 
 from .robot import Transpressor
 
+# One colour per count, shared by every count plot (these, the maps, the design sweeps).
+COUNT_COLOURS = {0: "#f2f2f2", 4: "#c6dbef", 8: "#6baed6", 12: "#2171b5", 16: "#08306b"}
+
 
 def _triangle(a: float, b: float, c: float, tol: float) -> int:
     """+1 strict triangle, 0 on the border (degenerate), -1 impossible (sides a, b, c >= 0)."""
@@ -87,7 +90,6 @@ def plot_counts(robot: Transpressor, family: str, path, resolution: int = 400) -
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
     reach = robot.a2 + robot.d4 + robot.a5
-    colours = ["#f0f0f0", "#c6dbef", "#6baed6", "#2171b5", "#08306b"]
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=120)
     if family == "zaxis":
         z = np.linspace(robot.d1 - reach, robot.d1 + reach, 20 * resolution)
@@ -106,7 +108,7 @@ def plot_counts(robot: Transpressor, family: str, path, resolution: int = 400) -
         rho = np.linspace(1e-3, reach, resolution)
         z = np.linspace(robot.d1 - reach, robot.d1 + reach, 2 * resolution)
         C = np.array([[vertical_count(robot, r, v) for r in rho] for v in z])
-        cmap = ListedColormap(colours)
+        cmap = ListedColormap(list(COUNT_COLOURS.values()))
         norm = BoundaryNorm([-2, 2, 6, 10, 14, 18], cmap.N)
         im = ax.imshow(C, origin="lower", extent=[rho[0], rho[-1], z[0], z[-1]], cmap=cmap, norm=norm, aspect="auto")
         cb = fig.colorbar(im, ticks=[0, 4, 8, 12, 16])

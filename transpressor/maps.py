@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .chunked import Engine, run_ranges
+from .counts import COUNT_COLOURS
 from .robot import Transpressor
 
 PLANES = {"xz": (0, 2, 1), "yz": (1, 2, 0), "xy": (0, 1, 2)}  # (u axis, v axis, normal axis)
@@ -225,7 +226,6 @@ def _zaxis_marks(cmap: CountMap) -> tuple[float, np.ndarray] | None:
     return 0.0, zaxis_borders(spec.transpressor())
 
 
-COLOURS = {0: "#f2f2f2", 4: "#c6dbef", 8: "#6baed6", 12: "#2171b5", 16: "#08306b"}
 OTHER, CONTINUUM = "#fdae6b", "#d62728"
 
 
@@ -242,14 +242,14 @@ def plot_map(cmap: CountMap, path) -> None:
     spec, c = cmap.spec, cmap.count
     rgb = np.empty(c.shape + (3,))
     rgb[:] = to_rgb(OTHER)
-    for k, col in COLOURS.items():
+    for k, col in COUNT_COLOURS.items():
         rgb[c == k] = to_rgb(col)
     rgb[cmap.infinite] = to_rgb(CONTINUUM)
     total = c.size
     fig, ax = plt.subplots(figsize=(7.6, 6.4) if spec.kind == "workspace" else (10.5, 5.0), dpi=110)
     ext = [cmap.u[0], cmap.u[-1], cmap.v[0], cmap.v[-1]]
     ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest", aspect="equal" if spec.kind == "workspace" else "auto")
-    handles = [Patch(color=COLOURS[k], label=f"{k} IKS ({np.mean(c[~cmap.infinite] == k) * 100:.1f}%)") for k in MAIN_COUNTS]
+    handles = [Patch(color=COUNT_COLOURS[k], label=f"{k} IKS ({np.mean(c[~cmap.infinite] == k) * 100:.1f}%)") for k in MAIN_COUNTS]
     other = (~np.isin(c, MAIN_COUNTS)) & ~cmap.infinite
     if other.any():
         handles.append(Patch(color=OTHER, label=f"other count, on a border ({other.sum() / total * 100:.2f}%)"))

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from .chunked import Engine, run_ranges
+from .counts import COUNT_COLOURS
 from .robot import Transpressor
 
 HIST_BINS = (0, 4, 8, 12, 16)  # plus one bin "other" (border counts) and one "continuum"
@@ -164,7 +165,7 @@ def plot_sweep(res: SweepResult, path) -> None:
     da5 = (res.a5_over_d4[-1] - res.a5_over_d4[0]) / max(len(res.a5_over_d4) - 1, 1) / 2
     ext = [res.a2_over_d4[0] - da2, res.a2_over_d4[-1] + da2, res.a5_over_d4[0] - da5, res.a5_over_d4[-1] + da5]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), dpi=110, sharey=True)
-    cmap = ListedColormap(["#f2f2f2", "#c6dbef", "#6baed6", "#2171b5", "#08306b"])
+    cmap = ListedColormap([COUNT_COLOURS[k] for k in HIST_BINS])
     im = axes[0].imshow(res.max_count, origin="lower", extent=ext, aspect="auto", cmap=cmap,
                         norm=BoundaryNorm([-2, 2, 6, 10, 14, 18], cmap.N))
     fig.colorbar(im, ax=axes[0], ticks=list(HIST_BINS), label="largest count found")
