@@ -38,7 +38,7 @@ import pinocchio as pin  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from families import vertical_poses, zaxis_poses  # noqa: E402
-from oracle import match, multistart_solutions  # noqa: E402
+from oracle import match, multistart_solutions, unique_wrapped  # noqa: E402
 
 from transpressor import Transpressor  # noqa: E402
 from transpressor.ik import solve_arrays  # noqa: E402
@@ -138,10 +138,8 @@ def pinocchio_multistart(models, starts, seed=0, iters=100, damp=1e-10):
                 q = pin.integrate(model, q, v)
             else:
                 continue  # did not converge
-            q = np.mod(q + np.pi, 2 * np.pi) - np.pi
-            if not any(np.max(np.abs(np.mod(q - f + np.pi, 2 * np.pi) - np.pi)) < 1e-6 for f in found):
-                found.append(q)
-        return np.array(found).reshape(-1, 6)
+            found.append(q)
+        return unique_wrapped(found)
 
     return solve
 
@@ -164,13 +162,9 @@ def score(robot, Ts, groups, oracle, sols, times, extra=None):
             res = np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
             worst = max(worst, float(res.max()))
             ok = res <= VALID
-            uniq = []
-            for q in s[ok]:
-                if not any(np.max(np.abs(np.mod(q - u + np.pi, 2 * np.pi) - np.pi)) < 1e-6 for u in uniq):
-                    uniq.append(q)
+            valid = unique_wrapped(s[ok])
             invalid += int((~ok).sum())
-            duplicates += int(ok.sum()) - len(uniq)
-            valid = np.array(uniq).reshape(-1, 6)
+            duplicates += int(ok.sum()) - len(valid)
         else:
             valid = np.zeros((0, 6))
         m = match(o, valid)

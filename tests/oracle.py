@@ -83,12 +83,17 @@ def multistart_solutions(robot, T, starts=2000, iters=60, seed=0, tol=1e-10):
     for _ in range(10):
         q = q + _newton_step(screws, q, T, 1e-14)
     good = q[_residual(screws, q, T) < tol]
-    good = np.mod(good + np.pi, 2 * np.pi) - np.pi
-    sols: list[np.ndarray] = []
-    for g in good:
-        if not any(np.max(np.abs(np.mod(g - s + np.pi, 2 * np.pi) - np.pi)) < 1e-6 for s in sols):
-            sols.append(g)
-    return np.array(sols).reshape(-1, 6)
+    return unique_wrapped(good)
+
+
+def unique_wrapped(Q, tol=1e-6):
+    """Rows of ``Q`` wrapped to (-pi, pi], each kept unless within ``tol`` (every joint) of an earlier kept one."""
+    Q = np.mod(np.asarray(Q, float).reshape(-1, 6) + np.pi, 2 * np.pi) - np.pi
+    kept: list[np.ndarray] = []
+    for q in Q:
+        if not any(np.max(np.abs(np.mod(q - k + np.pi, 2 * np.pi) - np.pi)) < tol for k in kept):
+            kept.append(q)
+    return np.array(kept).reshape(-1, 6)
 
 
 def match(a, b, tol=1e-6):

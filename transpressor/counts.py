@@ -12,8 +12,9 @@ import numpy as np
 
 from .robot import Transpressor
 
+GENERIC_COUNTS = (0, 4, 8, 12, 16)  # the counts off the borders (4 per valid sub-family)
 # One colour per count, shared by every count plot (these, the maps, the design sweeps).
-COUNT_COLOURS = {0: "#f2f2f2", 4: "#c6dbef", 8: "#6baed6", 12: "#2171b5", 16: "#08306b"}
+COUNT_COLOURS = dict(zip(GENERIC_COUNTS, ("#f2f2f2", "#c6dbef", "#6baed6", "#2171b5", "#08306b")))
 
 
 def _triangle(a: float, b: float, c: float, tol: float) -> int:

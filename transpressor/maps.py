@@ -27,11 +27,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .chunked import Engine, run_ranges
-from .counts import COUNT_COLOURS
+from .counts import COUNT_COLOURS, GENERIC_COUNTS
 from .robot import Transpressor
 
 PLANES = {"xz": (0, 2, 1), "yz": (1, 2, 0), "xy": (0, 1, 2)}  # (u axis, v axis, normal axis)
-MAIN_COUNTS = (0, 4, 8, 12, 16)
 
 
 @dataclass(frozen=True)
@@ -249,8 +248,8 @@ def plot_map(cmap: CountMap, path) -> None:
     fig, ax = plt.subplots(figsize=(7.6, 6.4) if spec.kind == "workspace" else (10.5, 5.0), dpi=110)
     ext = [cmap.u[0], cmap.u[-1], cmap.v[0], cmap.v[-1]]
     ax.imshow(rgb, origin="lower", extent=ext, interpolation="nearest", aspect="equal" if spec.kind == "workspace" else "auto")
-    handles = [Patch(color=COUNT_COLOURS[k], label=f"{k} IKS ({np.mean(c[~cmap.infinite] == k) * 100:.1f}%)") for k in MAIN_COUNTS]
-    other = (~np.isin(c, MAIN_COUNTS)) & ~cmap.infinite
+    handles = [Patch(color=COUNT_COLOURS[k], label=f"{k} IKS ({np.mean(c[~cmap.infinite] == k) * 100:.1f}%)") for k in GENERIC_COUNTS]
+    other = (~np.isin(c, GENERIC_COUNTS)) & ~cmap.infinite
     if other.any():
         handles.append(Patch(color=OTHER, label=f"other count, on a border ({other.sum() / total * 100:.2f}%)"))
     if cmap.infinite.any():

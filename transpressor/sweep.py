@@ -23,10 +23,9 @@ from typing import Any
 import numpy as np
 
 from .chunked import Engine, run_ranges
-from .counts import COUNT_COLOURS
+from .counts import COUNT_COLOURS, GENERIC_COUNTS
 from .robot import Transpressor
 
-HIST_BINS = (0, 4, 8, 12, 16)  # plus one bin "other" (border counts) and one "continuum"
 
 
 @dataclass(frozen=True)
@@ -84,7 +83,8 @@ def sweep_designs(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]
     unit = unit_sample(spec.poses, spec.seed)
     n = stop - start
     out = {
-        "hist": np.zeros((n, len(HIST_BINS) + 2), dtype=np.int64),
+        # the generic counts, then "other" (border counts) and "continuum"
+        "hist": np.zeros((n, len(GENERIC_COUNTS) + 2), dtype=np.int64),
         "max_count": np.zeros(n, dtype=np.int64),
         "right_angle": np.zeros(n, dtype=bool),
         "certified": np.zeros(n, dtype=bool),
@@ -94,8 +94,8 @@ def sweep_designs(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]
         robot = Transpressor(a2=float(a2s[j]), d4=1.0, a5=float(a5s[i]))
         _, _, cnt, inf = solve_arrays(robot.table, design_poses(robot, unit), "exact")
         finite = cnt[~inf]
-        out["hist"][k, : len(HIST_BINS)] = [(finite == b).sum() for b in HIST_BINS]
-        out["hist"][k, len(HIST_BINS)] = (~np.isin(finite, HIST_BINS)).sum()
+        out["hist"][k, : len(GENERIC_COUNTS)] = [(finite == b).sum() for b in GENERIC_COUNTS]
+        out["hist"][k, len(GENERIC_COUNTS)] = (~np.isin(finite, GENERIC_COUNTS)).sum()
         out["hist"][k, -1] = inf.sum()
         out["max_count"][k] = finite.max(initial=0)
         rep = check(robot)
@@ -165,10 +165,10 @@ def plot_sweep(res: SweepResult, path) -> None:
     da5 = (res.a5_over_d4[-1] - res.a5_over_d4[0]) / max(len(res.a5_over_d4) - 1, 1) / 2
     ext = [res.a2_over_d4[0] - da2, res.a2_over_d4[-1] + da2, res.a5_over_d4[0] - da5, res.a5_over_d4[-1] + da5]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), dpi=110, sharey=True)
-    cmap = ListedColormap([COUNT_COLOURS[k] for k in HIST_BINS])
+    cmap = ListedColormap([COUNT_COLOURS[k] for k in GENERIC_COUNTS])
     im = axes[0].imshow(res.max_count, origin="lower", extent=ext, aspect="auto", cmap=cmap,
                         norm=BoundaryNorm([-2, 2, 6, 10, 14, 18], cmap.N))
-    fig.colorbar(im, ax=axes[0], ticks=list(HIST_BINS), label="largest count found")
+    fig.colorbar(im, ax=axes[0], ticks=list(GENERIC_COUNTS), label="largest count found")
     axes[0].set_title(f"largest number of IKS over {res.spec.poses} sample poses", fontsize=9)
     im = axes[1].imshow(res.frac16 * 100, origin="lower", extent=ext, aspect="auto", cmap="viridis")
     fig.colorbar(im, ax=axes[1], label="% of reachable sample poses")
