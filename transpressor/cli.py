@@ -50,7 +50,7 @@ def pose_options(f):
         "paper_pez",
         type=float,
         default=None,
-        help="The pose of paper Eq. (endeffectorpose) with this p_Ez (the default when no pose is given: sqrt(5)).",
+        help="The paper's pose (Eq. 1: on the z1 axis, x_E = -z1, z_E = x1) at height p_Ez (the default when no pose is given: sqrt(5)).",
     )
     @functools.wraps(f)
     def wrapper(xyz, rpy, matrix, pose_file, paper_pez, **kw):
@@ -311,16 +311,27 @@ def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) 
 
 @main.command()
 @robot_options
-@click.option("--p-ez", type=float, default=math.sqrt(5.0), show_default="sqrt(5)", help="Height of the paper's pose.")
-@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of det J and factors along the paths.")
-def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> None:
-    """Paper Sect. 4: classes of the 16 IKS and certified changes of solution for all pairs."""
+@pose_options
+@click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which pose of a --file with several (0-based).")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON (the schema of transpressor.cusp.cusp_report).")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of det J and its factors along the certified paths.")
+def cusp(robot: Transpressor, poses: np.ndarray, index: int, as_json: bool, plot: Path | None) -> None:
+    """Cuspidality at one pose (paper Sect. 4): the IKS by aspect class, a certified
+    singularity-free path for every same-class pair, impossibility for the others.
+    Default pose: the paper's pose (Eq. 1) at p_Ez = sqrt(5)."""
     from .cusp import cusp_report, format_report, plot_paths
 
-    rep = cusp_report(robot, p_ez, progress=not as_json)
+    if index >= len(poses):
+        raise click.BadParameter(f"{index} is out of range: {len(poses)} pose(s) given", param_hint="--index")
+    if len(poses) > 1:
+        # on stderr with --json, so that stdout stays one JSON document
+        click.echo(f"pose {index} of {len(poses)} (0-based, --index {index}):", err=as_json)
+    try:
+        rep = cusp_report(robot, poses[index], progress=not as_json)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
     if as_json:
-        click.echo(json.dumps(rep, indent=1))
+        click.echo(json.dumps(rep, indent=1, allow_nan=False))
     else:
         click.echo(format_report(rep))
     if plot is not None:

@@ -93,3 +93,22 @@ def paper_pose(p_ez: float = float(np.sqrt(5.0)), rot_z: float = 0.0) -> np.ndar
 def right_angle_p_ez(a2: float, d4: float) -> float | None:
     """``p_Ez`` making ``Delta(d4, p_Ez, a2)`` right-angled at ``p_E``: ``sqrt(a2^2 - d4^2)`` (needs ``a2 > d4``)."""
     return float(np.sqrt(a2 * a2 - d4 * d4)) if a2 > d4 else None
+
+
+def describe_pose(T) -> str:
+    """One (validated) 4x4 pose in plain words, for reports and plot titles.
+
+    Poses of the paper's family (Eq. 1: on the ``z1`` axis with ``x_E = -z1``, the pose of
+    Sect. 3.4 and 4) are named by ``p_Ez`` and the rotation about ``z1``; any other pose by
+    its position and roll-pitch-yaw (``R = Rz(yaw) Ry(pitch) Rx(roll)``, as :func:`pose_from_xyz_rpy`).
+    """
+    from .ik.analytic import family_of  # not at module level: the IK package imports this module
+
+    T = np.asarray(T, dtype=float)
+    if family_of(T) == "zaxis":
+        rot = float(np.arctan2(T[1, 2], T[0, 2]))  # z_E = Rz(rot_z) x1
+        turn = f", turned by {rot:.6g} rad about z1" if abs(rot) > 1e-12 else ""
+        return f"the paper's pose (Eq. 1) at p_Ez = {T[2, 3]:.6g}{turn}"
+    rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+    xyz = ", ".join(f"{v:.6g}" for v in T[:3, 3])
+    return f"p_E = ({xyz}), roll-pitch-yaw = ({', '.join(f'{v:.6g}' for v in rpy)}) rad"
