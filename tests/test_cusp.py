@@ -186,7 +186,9 @@ def test_cli_xyz_rpy():
     out = _cli("--xyz", *(f"{v:.17g}" for v in T[:3, 3]), "--rpy", *(f"{v:.17g}" for v in rpy))
     assert out.exit_code == 0, out.output
     assert "4 IKS of the pose" in out.stdout and "cross-class pairs: 6 of 6 certified impossible" in out.stdout
-    assert "endeffectorpose" not in out.output
+    assert f"p_E = ({T[0, 3]:.6g}, {T[1, 3]:.6g}, {T[2, 3]:.6g})" in out.stdout  # the report states the pose
+    for text in (out.output, _cli("--help").output):
+        assert "endeffectorpose" not in text and "paper pose" not in text  # plain words, no LaTeX labels
 
 
 def test_cli_file_with_index(tmp_path):
