@@ -27,5 +27,5 @@ def dask_scheduler():
     """Address of a 2-worker dask LocalCluster, shared by the tests that use an existing cluster."""
     from distributed import LocalCluster  # a runtime dependency: no skip if it is missing
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0") as cluster:
         yield cluster.scheduler_address

@@ -140,3 +140,33 @@ def test_ctrl_c_keeps_chunks_and_the_rerun_resumes(tmp_path, engine):
     ref = design_sweep(SweepSpec((1.05, 4.0, 20), (0.02, 1.5, 20), 400, 0), progress=False)
     with np.load(out.with_suffix(".npz")) as z:
         assert np.array_equal(z["hist"], ref.hist) and np.array_equal(z["certified"], ref.certified)
+
+
+def test_implausible_sweep_chunks_are_recomputed(tmp_path, small_sweep, caplog):
+    """Chunks re-signed with a valid record but values no sweep can produce (a histogram that
+    does not add up to the sample, a count above 16, certified without the pose) are rejected."""
+    import json
+
+    from transpressor.chunkstore import META, payload_digest
+
+    def forge(f, edit):
+        with np.load(f) as z:
+            data = {k: z[k] for k in z.files}
+        rec = json.loads(str(data.pop(META)))
+        edit(data)
+        rec["sha256"] = payload_digest(data)
+        np.savez(f, **data, **{META: np.array(json.dumps(rec))})
+
+    store = tmp_path / "store"
+    design_sweep(SMALL, store=store, designs_per_chunk=50, progress=False)
+    files = sorted(store.glob("chunk_*.npz"))
+    forge(files[1], lambda d: d["hist"].__setitem__((0, 4), d["hist"][0, 4] + 1))
+    forge(files[4], lambda d: d["max_count"].__setitem__(3, 20))
+    forge(files[6], lambda d: (d["certified"].__setitem__(0, True), d["right_angle"].__setitem__(0, False)))
+    with caplog.at_level("WARNING", logger="transpressor.chunkstore"):
+        again = design_sweep(SMALL, store=store, designs_per_chunk=50, progress=False)
+    for name in ("hist", "max_count", "right_angle", "certified"):
+        assert np.array_equal(getattr(again, name), getattr(small_sweep, name)), name
+    warned = [r.getMessage() for r in caplog.records]
+    assert [w.split(":")[0] for w in warned] == [str(files[i]) for i in (1, 4, 6)]
+    assert "does not sum to 25" in warned[0] and "outside [0, 16]" in warned[1] and "right-angle" in warned[2]

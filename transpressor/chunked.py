@@ -6,21 +6,23 @@ travels to the workers). The engine is
 
 - in-process (the default): Dask's synchronous local scheduler, no cluster, no pickling;
 - ``workers=N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes
-  (numba kernels hold the GIL, so processes, not threads, give the parallelism);
-- ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` cluster.
+  (numba kernels hold the GIL, so processes, not threads, give the parallelism), every
+  socket of it (scheduler, workers, nannies, dashboard) bound to 127.0.0.1;
+- ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` cluster. Its results are
+  unpickled in this process, so that cluster can run any code here: use only clusters you trust.
 
-Results come back to this process, which writes each chunk as ``chunk_00012.npz`` as soon as
-it arrives (atomically, so a kill leaves no half chunk). Workers therefore need no shared
-file system. ``job.json`` in the same directory records what the chunks were made for; a
-store made for a different job is refused instead of silently mixed in.
+Results come back to this process, which writes each chunk into a :class:`.ChunkStore` as
+soon as it arrives (atomically, so a kill leaves no half chunk). Workers therefore need no
+shared file system. Every chunk, loaded or computed, is checked against the job's
+:class:`.Layout` (shapes, dtypes, value ranges): a stored chunk that fails is recomputed, a
+computed one stops the run (:class:`BadResult`), so nothing invalid is ever mixed in.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
-import os
+import math
 import signal
 import sys
 import threading
@@ -31,21 +33,51 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 
-ChunkResult = dict[str, np.ndarray]
+from . import __version__
+from .chunkstore import (  # noqa: F401  (re-exported: the store is part of this module's API)
+    ChunkResult,
+    ChunkStore,
+    Field,
+    Layout,
+    RunError,
+    StoreBusy,
+    StoreError,
+    StoreMismatch,
+    Validator,
+    remove_store,
+)
+
+LOOPBACK = "127.0.0.1"
+
+
+class EngineError(RunError):
+    """The engine failed: scheduler unreachable or lost."""
+
+
+class BadResult(RunError):
+    """A freshly computed chunk is not what the job can produce (a bug or a hostile cluster)."""
 
 
 @dataclass(frozen=True)
 class Engine:
-    """Where chunks run: in-process (default), ``workers`` local processes, or ``scheduler``."""
+    """Where chunks run: in-process (default), ``workers`` local processes, or ``scheduler``.
+
+    ``connect_timeout`` (seconds) bounds the wait for ``scheduler``; an unreachable one is an
+    :class:`EngineError` after that long. Results from ``scheduler`` are unpickled here: that
+    cluster can run code in this process, so use only clusters you trust.
+    """
 
     workers: int | None = None
     scheduler: str | None = None
+    connect_timeout: float = 10.0
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.scheduler is not None:
             raise ValueError("give either workers (a new LocalCluster) or scheduler (an existing cluster), not both")
         if self.workers is not None and self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if not (math.isfinite(self.connect_timeout) and self.connect_timeout > 0):
+            raise ValueError(f"connect_timeout must be a positive number of seconds, got {self.connect_timeout}")
 
     def describe(self) -> str:
         if self.scheduler is not None:
@@ -55,67 +87,24 @@ class Engine:
         return "in-process (dask synchronous scheduler)"
 
 
-class StoreMismatch(ValueError):
-    """The chunk store holds chunks of a different job."""
-
-
-class ChunkStore:
-    """A directory of finished chunks of one job (``job.json`` + ``chunk_NNNNN.npz``)."""
-
-    def __init__(self, path: Path, job: dict[str, Any]):
-        self.path = Path(path)
-        self.job = json.loads(json.dumps(job))  # normalise tuples to lists for the comparison
-        spec = self.path / "job.json"
-        if spec.exists():
-            old = json.loads(spec.read_text())
-            if old != self.job:
-                raise StoreMismatch(
-                    f"{self.path} holds chunks of a different job; delete it (or pass --fresh) to start over"
-                )
-        else:
-            self.path.mkdir(parents=True, exist_ok=True)
-            spec.write_text(json.dumps(self.job, indent=1, sort_keys=True))
-
-    def _file(self, i: int) -> Path:
-        return self.path / f"chunk_{i:05d}.npz"
-
-    def done(self, n: int) -> set[int]:
-        return {i for i in range(n) if self._file(i).exists()}
-
-    def load(self, i: int) -> ChunkResult:
-        with np.load(self._file(i)) as z:
-            return {k: z[k] for k in z.files}
-
-    def save(self, i: int, result: ChunkResult) -> None:
-        tmp = self.path / f".chunk_{i:05d}.{os.getpid()}.npz"
-        np.savez(tmp, **result)
-        os.replace(tmp, self._file(i))
-
-
-
-def remove_store(path: Path) -> None:
-    """Delete a chunk store: only its own files (``--store`` may name a directory that holds more)."""
-    path = Path(path)
-    if not path.is_dir():
-        return
-    for f in [path / "job.json", *path.glob("chunk_*.npz"), *path.glob(".chunk_*.npz")]:
-        f.unlink(missing_ok=True)
-    with contextlib.suppress(OSError):
-        path.rmdir()  # only if nothing else is in it
-
-
 @contextlib.contextmanager
 def _client(engine: Engine) -> Iterator[Any]:
     from distributed import Client, LocalCluster
 
     if engine.scheduler is not None:
-        with Client(engine.scheduler) as client:
+        try:
+            client = Client(engine.scheduler, timeout=engine.connect_timeout)
+        except (OSError, ValueError) as exc:  # distributed's connect timeout is an OSError
+            raise EngineError(f"cannot reach scheduler {engine.scheduler}: {exc}") from None
+        with client:
             yield client
         return
-    # ":0": the scheduler's HTTP server (it cannot be switched off) on a free port, so that
-    # two clusters on one machine do not fight over 8787.
+    # Everything on loopback: the scheduler and worker sockets (host) and the scheduler's
+    # HTTP server (dashboard_address; None would not switch it off but bind a fixed 8787), on
+    # a free port so two clusters on one machine do not fight over it.
     with LocalCluster(
-        n_workers=engine.workers, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=logging.ERROR
+        n_workers=engine.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+        dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR,
     ) as cluster, Client(cluster) as client:
         yield client
 
@@ -142,8 +131,11 @@ def _run_distributed(func, todo, on_result, engine: Engine) -> None:
     with _client(engine) as client:
         futures = client.map(func, [a for _, a in todo], key=[f"transpressor-{run}-chunk-{i}" for i, _ in todo], pure=False)
         index = {f.key: i for f, (i, _) in zip(futures, todo)}
-        for fut, result in as_completed(futures, with_results=True):
-            on_result(index[fut.key], result)
+        try:
+            for fut, result in as_completed(futures, with_results=True):
+                on_result(index[fut.key], result)
+        except OSError as exc:  # CommClosedError and friends: the cluster went away
+            raise EngineError(f"lost {engine.describe()}: {exc}") from None
 
 
 @contextlib.contextmanager
@@ -174,26 +166,29 @@ def run_chunks(
     *,
     engine: Engine = Engine(),
     store: ChunkStore | None = None,
+    validate: Validator | None = None,
     progress: bool = True,
     desc: str = "chunks",
 ) -> list[ChunkResult]:
     """``[func(a) for a in args]``, chunk by chunk on ``engine``, resuming from ``store``.
 
     ``func`` must be a module-level function (workers import it) returning a dict of
-    arrays. Chunks already in ``store`` are loaded, not recomputed; each new result is saved
-    there as it arrives, so an interrupted run loses at most the chunks in flight.
+    arrays. Chunks in ``store`` that pass its checks and ``validate(i, result)`` (None: valid,
+    else the problem) are loaded, not recomputed; the others are recomputed. Each new result must
+    pass ``validate`` (else :class:`BadResult`) and is saved as it arrives, so an interrupted
+    run loses at most the chunks in flight.
     """
     from tqdm.auto import tqdm
 
     n = len(args)
-    results: list[ChunkResult | None] = [None] * n
-    done = store.done(n) if store is not None else set()
-    for i in done:
-        results[i] = store.load(i)
-    todo = [(i, args[i]) for i in range(n) if i not in done]
-    bar = tqdm(total=n, initial=len(done), desc=desc, unit="chunk", disable=not progress, leave=False)
+    results: list[ChunkResult | None] = [store.load(i, validate) if store is not None else None for i in range(n)]
+    todo = [(i, args[i]) for i in range(n) if results[i] is None]
+    bar = tqdm(total=n, initial=n - len(todo), desc=desc, unit="chunk", disable=not progress, leave=False)
 
     def on_result(i: int, result: ChunkResult) -> None:
+        problem = validate(i, result) if validate is not None else None
+        if problem is not None:
+            raise BadResult(f"chunk {i} as computed by {engine.describe()}: {problem}; not stored")
         results[i] = result
         if store is not None:
             store.save(i, result)
@@ -223,14 +218,27 @@ def run_ranges(
     step: int,
     *,
     job: dict[str, Any],
+    layout: Layout,
     engine: Engine = Engine(),
     store: Path | None = None,
     progress: bool = True,
     desc: str = "chunks",
 ) -> ChunkResult:
     """Items ``0..total-1`` in chunks ``func((payload, start, stop))`` of ``step`` items,
-    concatenated along the first axis; ``job`` (with ``step``) keys the store at ``store``."""
+    concatenated along the first axis; each chunk must be a valid ``layout`` of its items.
+
+    The store at ``store`` (locked for the run) is keyed by ``job`` with ``step`` and this
+    package's version, since all three decide what a chunk holds.
+    """
     bounds = [(a, min(a + step, total)) for a in range(0, total, step)]
-    st = ChunkStore(store, {**job, "step": step}) if store is not None else None
-    parts = run_chunks(func, [(payload, a, b) for a, b in bounds], engine=engine, store=st, progress=progress, desc=desc)
+    args = [(payload, a, b) for a, b in bounds]
+
+    def validate(i: int, result: ChunkResult) -> str | None:
+        return layout.problem(result, bounds[i][1] - bounds[i][0])
+
+    with contextlib.ExitStack() as stack:
+        st = None
+        if store is not None:
+            st = stack.enter_context(ChunkStore(store, {"code": f"transpressor {__version__}", **job, "step": step}))
+        parts = run_chunks(func, args, engine=engine, store=st, validate=validate, progress=progress, desc=desc)
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

@@ -79,35 +79,47 @@ def pose_options(f):
 def engine_options(f):
     """``--workers N`` / ``--scheduler ADDR`` and the chunk store; passed on as ``engine``, ``store``."""
 
-    @click.option("--workers", type=click.IntRange(min=1), default=None, help="Run on a new dask LocalCluster with N worker processes.")
-    @click.option("--scheduler", default=None, metavar="tcp://HOST:PORT", help="Run on an existing dask.distributed cluster.")
+    @click.option("--workers", type=click.IntRange(min=1), default=None, help="Run on a new dask LocalCluster with N worker processes (all on 127.0.0.1).")
+    @click.option(
+        "--scheduler", default=None, metavar="tcp://HOST:PORT",
+        help="Run on an existing dask.distributed cluster. Warning: runs code from that cluster in this process "
+        "(results are unpickled); use only clusters you trust.",
+    )
+    @click.option(
+        "--connect-timeout", type=click.FloatRange(min=0, min_open=True), default=10.0, show_default=True, metavar="SECONDS",
+        help="Give up on an unreachable --scheduler after this long.",
+    )
     @click.option(
         "--store", type=click.Path(file_okay=False, path_type=Path), default=None,
-        help="Directory for finished chunks (default: OUTPUT's name + '.chunks'); a rerun resumes from it.",
+        help="Directory for finished chunks (default: OUTPUT's name + '.chunks'); a rerun resumes from it. "
+        "One run at a time: a second run on a store in use is refused.",
     )
     @click.option("--fresh", is_flag=True, help="Discard chunks of an earlier run instead of resuming.")
     @click.option("--keep-chunks", is_flag=True, help="Keep the chunk store after success (default: remove it).")
     @functools.wraps(f)
-    def wrapper(workers, scheduler, store, fresh, keep_chunks, output, **kw):
-        from .chunked import Engine, remove_store
+    def wrapper(workers, scheduler, connect_timeout, store, fresh, keep_chunks, output, **kw):
+        from .chunked import Engine, RunError, StoreBusy, remove_store
 
         try:
-            engine = Engine(workers=workers, scheduler=scheduler)
+            engine = Engine(workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
         except ValueError as exc:
             raise click.UsageError(str(exc)) from exc
         store = store or output.with_name(output.stem + ".chunks")
-        if fresh:
-            remove_store(store)
-        output.parent.mkdir(parents=True, exist_ok=True)
-        click.echo(f"engine: {engine.describe()}; chunks in {store}", err=True)
         try:
+            if fresh:
+                remove_store(store)
+            output.parent.mkdir(parents=True, exist_ok=True)
+            click.echo(f"engine: {engine.describe()}; chunks in {store}", err=True)
             f(engine=engine, store=store, output=output, **kw)
-        except ValueError as exc:  # bad ranges, or a store of another job (StoreMismatch)
+        except (ValueError, RunError) as exc:  # bad ranges, another job's store, store in use, bad chunk, no cluster
             raise click.ClickException(str(exc)) from exc
         except KeyboardInterrupt:
             raise click.ClickException(f"interrupted; finished chunks are kept in {store}, rerun the same command to resume")
         if not keep_chunks:
-            remove_store(store)
+            try:
+                remove_store(store)
+            except StoreBusy as exc:  # another run took the store over since ours released it: leave it to that run
+                click.echo(f"warning: {exc}; not removing it", err=True)
 
     return wrapper
 

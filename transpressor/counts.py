@@ -13,6 +13,7 @@ import numpy as np
 from .robot import Transpressor
 
 GENERIC_COUNTS = (0, 4, 8, 12, 16)  # the counts off the borders (4 per valid sub-family)
+MAX_IKS = 16  # a 6R arm has at most 16 isolated IKS: the largest count a map or sweep can hold
 # One colour per count, shared by every count plot (these, the maps, the design sweeps).
 COUNT_COLOURS = dict(zip(GENERIC_COUNTS, ("#f2f2f2", "#c6dbef", "#6baed6", "#2171b5", "#08306b")))
 

@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .chunked import Engine, run_ranges
-from .counts import COUNT_COLOURS, GENERIC_COUNTS
+from .chunked import Engine, Field, Layout, run_ranges
+from .counts import COUNT_COLOURS, GENERIC_COUNTS, MAX_IKS
 from .robot import Transpressor
 
 PLANES = {"xz": (0, 2, 1), "yz": (1, 2, 0), "xy": (0, 1, 2)}  # (u axis, v axis, normal axis)
@@ -148,6 +148,20 @@ def count_rows(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]:
     return {"count": cnt.astype(np.int8).reshape(shape), "infinite": inf.reshape(shape)}
 
 
+def _no_count_on_a_continuum(chunk: dict[str, np.ndarray]) -> str | None:
+    # The exact solver reports a continuum as count 0 with the flag set (ik.exact.solve_pose_exact).
+    return "has a count != 0 at a continuum" if np.any(chunk["count"][chunk["infinite"]]) else None
+
+
+def map_layout(spec: MapSpec) -> Layout:
+    """A valid chunk of :func:`count_rows`: per grid row, ``n_u`` counts in ``0..MAX_IKS``
+    (``int8``) and continuum flags, no count where the flag is set."""
+    n_u = int(spec.u[2])
+    return Layout(
+        {"count": Field("int8", (n_u,), 0, MAX_IKS), "infinite": Field("bool", (n_u,))}, rule=_no_count_on_a_continuum
+    )
+
+
 @dataclass
 class CountMap:
     """Counts ``(n_v, n_u)`` on the grid of ``spec`` (``count[i, j]`` at ``v[i]``, ``u[j]``)."""
@@ -188,8 +202,8 @@ def count_map(
     """Count the IKS of every grid pose of ``spec`` on ``engine``, resuming from ``store``."""
     n_u, n_v = int(spec.u[2]), int(spec.v[2])
     out = run_ranges(
-        count_rows, asdict(spec), n_v, rows_per_chunk or max(1, 4096 // n_u), job=spec.job(), engine=engine,
-        store=store, progress=progress, desc=f"count map {n_v}x{n_u}",
+        count_rows, asdict(spec), n_v, rows_per_chunk or max(1, 4096 // n_u), job=spec.job(), layout=map_layout(spec),
+        engine=engine, store=store, progress=progress, desc=f"count map {n_v}x{n_u}",
     )
     u, v = spec.axes()
     return CountMap(spec, u, v, out["count"], out["infinite"])

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .chunked import Engine, run_ranges
-from .counts import COUNT_COLOURS, GENERIC_COUNTS
+from .chunked import Engine, Field, Layout, run_ranges
+from .counts import COUNT_COLOURS, GENERIC_COUNTS, MAX_IKS
 from .robot import Transpressor
 
 
@@ -103,6 +103,30 @@ def sweep_designs(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]
     return out
 
 
+def sweep_layout(spec: SweepSpec) -> Layout:
+    """A valid chunk of :func:`sweep_designs`: per design a histogram of the ``poses`` sample
+    poses that sums to ``poses``, a largest count in ``0..MAX_IKS``, and a path certified only
+    where the right-angle pose exists."""
+    bins = len(GENERIC_COUNTS) + 2
+
+    def rule(chunk: dict[str, np.ndarray]) -> str | None:
+        if np.any(chunk["hist"].sum(axis=1) != spec.poses):
+            return f"has a histogram that does not sum to {spec.poses} poses"
+        if np.any(chunk["certified"] & ~chunk["right_angle"]):
+            return "has a design certified without its right-angle pose"
+        return None
+
+    return Layout(
+        {
+            "hist": Field("int64", (bins,), 0, spec.poses),
+            "max_count": Field("int64", (), 0, MAX_IKS),
+            "right_angle": Field("bool"),
+            "certified": Field("bool"),
+        },
+        rule=rule,
+    )
+
+
 @dataclass
 class SweepResult:
     """Per-design arrays on the grid, shape ``(n_a5, n_a2)`` (rows ``a5/d4``, columns ``a2/d4``)."""
@@ -143,7 +167,7 @@ def design_sweep(
     a2s, a5s = spec.axes()
     out = run_ranges(
         sweep_designs, asdict(spec), len(a2s) * len(a5s), designs_per_chunk or max(1, min(len(a2s), 40_000 // spec.poses)),
-        job=spec.job(), engine=engine, store=store, progress=progress, desc=f"sweep {len(a5s)}x{len(a2s)} designs",
+        job=spec.job(), layout=sweep_layout(spec), engine=engine, store=store, progress=progress, desc=f"sweep {len(a5s)}x{len(a2s)} designs",
     )
     shape = (len(a5s), len(a2s))
     return SweepResult(
