@@ -84,6 +84,8 @@ def test_heat_maps_and_data(tmp_path, small_sweep):
 def test_spec_validation():
     with pytest.raises(ValueError, match="a2/d4"):
         SweepSpec(a2_over_d4=(0.0, 1.0, 3))
+    with pytest.raises(ValueError, match="a5/d4"):
+        SweepSpec(a5_over_d4=(0.5, float("inf"), 3))  # would make NaN designs (and no job identity)
     with pytest.raises(ValueError, match="poses"):
         SweepSpec(poses=0)
 

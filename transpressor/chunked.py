@@ -126,6 +126,7 @@ def _run_local(func, todo: list[tuple[int, Any]], on_result: Callable[[int, Chun
 
 def _run_distributed(func, todo, on_result, engine: Engine) -> None:
     from distributed import as_completed
+    from distributed.comm import CommClosedError
 
     run = uuid.uuid4().hex[:12]  # keys are global on a shared cluster: never reuse another job's
     with _client(engine) as client:
@@ -134,7 +135,7 @@ def _run_distributed(func, todo, on_result, engine: Engine) -> None:
         try:
             for fut, result in as_completed(futures, with_results=True):
                 on_result(index[fut.key], result)
-        except OSError as exc:  # CommClosedError and friends: the cluster went away
+        except CommClosedError as exc:  # the cluster went away mid-run (finished chunks are stored)
             raise EngineError(f"lost {engine.describe()}: {exc}") from None
 
 

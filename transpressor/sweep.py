@@ -16,6 +16,7 @@ Per design:
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -39,8 +40,8 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         for name, (lo, hi, n) in (("a2/d4", self.a2_over_d4), ("a5/d4", self.a5_over_d4)):
-            if not (lo > 0 and hi >= lo and int(n) >= 1):
-                raise ValueError(f"{name} range must be (lo, hi, n) with 0 < lo <= hi and n >= 1, got {(lo, hi, n)}")
+            if not (lo > 0 and math.isfinite(hi) and hi >= lo and int(n) >= 1):
+                raise ValueError(f"{name} range must be (lo, hi, n) with 0 < lo <= hi finite and n >= 1, got {(lo, hi, n)}")
         if self.poses < 1:
             raise ValueError(f"poses must be >= 1, got {self.poses}")
 
