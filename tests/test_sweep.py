@@ -146,7 +146,8 @@ def test_ctrl_c_keeps_chunks_and_the_rerun_resumes(tmp_path, engine):
 
 def test_implausible_sweep_chunks_are_recomputed(tmp_path, small_sweep, caplog):
     """Chunks re-signed with a valid record but values no sweep can produce (a histogram that
-    does not add up to the sample, a count above 16, certified without the pose) are rejected."""
+    does not add up to the sample, a count above 16, certified without the pose, a largest count
+    below one in the histogram) are rejected."""
     import json
 
     from transpressor.chunkstore import META, payload_digest
@@ -165,10 +166,12 @@ def test_implausible_sweep_chunks_are_recomputed(tmp_path, small_sweep, caplog):
     forge(files[1], lambda d: d["hist"].__setitem__((0, 4), d["hist"][0, 4] + 1))
     forge(files[4], lambda d: d["max_count"].__setitem__(3, 20))
     forge(files[6], lambda d: (d["certified"].__setitem__(0, True), d["right_angle"].__setitem__(0, False)))
+    forge(files[7], lambda d: d["max_count"].__setitem__(slice(None), 0))  # below the counts in the histogram
     with caplog.at_level("WARNING", logger="transpressor.chunkstore"):
         again = design_sweep(SMALL, store=store, designs_per_chunk=50, progress=False)
     for name in ("hist", "max_count", "right_angle", "certified"):
         assert np.array_equal(getattr(again, name), getattr(small_sweep, name)), name
     warned = [r.getMessage() for r in caplog.records]
-    assert [w.split(":")[0] for w in warned] == [str(files[i]) for i in (1, 4, 6)]
+    assert [w.split(":")[0] for w in warned] == [str(files[i]) for i in (1, 4, 6, 7)]
     assert "does not sum to 25" in warned[0] and "outside [0, 16]" in warned[1] and "right-angle" in warned[2]
+    assert "histogram contradicts" in warned[3]

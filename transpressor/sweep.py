@@ -111,8 +111,12 @@ def sweep_layout(spec: SweepSpec) -> Layout:
     bins = len(GENERIC_COUNTS) + 2
 
     def rule(chunk: dict[str, np.ndarray]) -> str | None:
-        if np.any(chunk["hist"].sum(axis=1) != spec.poses):
+        hist, mx = chunk["hist"], chunk["max_count"]
+        if np.any(hist.sum(axis=1) != spec.poses):
             return f"has a histogram that does not sum to {spec.poses} poses"
+        seen = np.where(hist[:, : len(GENERIC_COUNTS)] > 0, GENERIC_COUNTS, 0).max(axis=1)
+        if np.any(mx < seen) or np.any(~np.isin(mx, GENERIC_COUNTS) & (hist[:, -2] == 0)):
+            return "has a largest count that its histogram contradicts"
         if np.any(chunk["certified"] & ~chunk["right_angle"]):
             return "has a design certified without its right-angle pose"
         return None
