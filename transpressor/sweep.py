@@ -16,14 +16,15 @@ Per design:
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .chunked import Engine, run_ranges
-from .counts import COUNT_COLOURS, GENERIC_COUNTS
+from .chunked import Engine, Field, Layout, run_ranges
+from .counts import COUNT_COLOURS, GENERIC_COUNTS, MAX_IKS
 from .robot import Transpressor
 
 
@@ -39,8 +40,8 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         for name, (lo, hi, n) in (("a2/d4", self.a2_over_d4), ("a5/d4", self.a5_over_d4)):
-            if not (lo > 0 and hi >= lo and int(n) >= 1):
-                raise ValueError(f"{name} range must be (lo, hi, n) with 0 < lo <= hi and n >= 1, got {(lo, hi, n)}")
+            if not (lo > 0 and math.isfinite(hi) and hi >= lo and int(n) >= 1):
+                raise ValueError(f"{name} range must be (lo, hi, n) with 0 < lo <= hi finite and n >= 1, got {(lo, hi, n)}")
         if self.poses < 1:
             raise ValueError(f"poses must be >= 1, got {self.poses}")
 
@@ -103,6 +104,34 @@ def sweep_designs(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]
     return out
 
 
+def sweep_layout(spec: SweepSpec) -> Layout:
+    """A valid chunk of :func:`sweep_designs`: per design a histogram of the ``poses`` sample
+    poses that sums to ``poses``, a largest count in ``0..MAX_IKS``, and a path certified only
+    where the right-angle pose exists."""
+    bins = len(GENERIC_COUNTS) + 2
+
+    def rule(chunk: dict[str, np.ndarray]) -> str | None:
+        hist, mx = chunk["hist"], chunk["max_count"]
+        if np.any(hist.sum(axis=1) != spec.poses):
+            return f"has a histogram that does not sum to {spec.poses} poses"
+        seen = np.where(hist[:, : len(GENERIC_COUNTS)] > 0, GENERIC_COUNTS, 0).max(axis=1)
+        if np.any(mx < seen) or np.any(~np.isin(mx, GENERIC_COUNTS) & (hist[:, -2] == 0)):
+            return "has a largest count that its histogram contradicts"
+        if np.any(chunk["certified"] & ~chunk["right_angle"]):
+            return "has a design certified without its right-angle pose"
+        return None
+
+    return Layout(
+        {
+            "hist": Field("int64", (bins,), 0, spec.poses),
+            "max_count": Field("int64", (), 0, MAX_IKS),
+            "right_angle": Field("bool"),
+            "certified": Field("bool"),
+        },
+        rule=rule,
+    )
+
+
 @dataclass
 class SweepResult:
     """Per-design arrays on the grid, shape ``(n_a5, n_a2)`` (rows ``a5/d4``, columns ``a2/d4``)."""
@@ -143,7 +172,7 @@ def design_sweep(
     a2s, a5s = spec.axes()
     out = run_ranges(
         sweep_designs, asdict(spec), len(a2s) * len(a5s), designs_per_chunk or max(1, min(len(a2s), 40_000 // spec.poses)),
-        job=spec.job(), engine=engine, store=store, progress=progress, desc=f"sweep {len(a5s)}x{len(a2s)} designs",
+        job=spec.job(), layout=sweep_layout(spec), engine=engine, store=store, progress=progress, desc=f"sweep {len(a5s)}x{len(a2s)} designs",
     )
     shape = (len(a5s), len(a2s))
     return SweepResult(
