@@ -52,6 +52,15 @@ def test_unreachable_pose_prints_zero_solutions():
     assert out.exit_code == 0 and "0 solution(s)" in out.output
 
 
+def test_vertical_pose_on_the_axis_out_of_reach_is_zero_not_a_continuum():
+    """Issue 12: z_E = z1 on the axis above the reach (and at the base) has no IKS."""
+    for z in ("6", "0"):
+        out = _run("ik", "--xyz", "0", "0", z)
+        assert out.exit_code == 0 and "0 solution(s)" in out.output and "infinitely" not in out.output, out.output
+    out = _run("ik", "--xyz", "0", "0", "3")
+    assert out.exit_code == 0 and "infinitely many" in out.output
+
+
 def test_bad_input_gives_a_message_not_a_traceback():
     out = _run("ik", "--matrix", *(["1"] * 12 + ["0", "0", "0", "1"]))
     assert out.exit_code != 0 and "rotation" in out.output and "Traceback" not in out.output

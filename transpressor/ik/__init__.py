@@ -12,6 +12,7 @@ import numpy as np
 
 from ..poses import as_pose_batch
 from .analytic import family_of, solve_analytic_pose
+from .continua import continuum_band, zaxis_continuum_heights
 from .exact import solve_batch_exact
 from .labels import configuration_labels
 from .result import IKResult
@@ -70,4 +71,4 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50) -> list[IK
     return out  # type: ignore[return-value]
 
 
-__all__ = ["IKResult", "ik_batch", "solve_arrays", "METHODS"]
+__all__ = ["IKResult", "ik_batch", "solve_arrays", "METHODS", "continuum_band", "zaxis_continuum_heights"]

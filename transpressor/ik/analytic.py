@@ -27,6 +27,12 @@ Poses on the ``z1`` axis (Sect. 3.4): Eq. (endeffectorpose) rotated about ``z1``
   ``psi - pi/2`` (front);
 
 each elbow up (``theta2 = pi/2 - alpha``, Table 1) or down: up to 16 IKS.
+
+Continua are decided from the lengths by :mod:`.continua`, as in the other solvers:
+vertical ``z_E`` with ``p_E`` on the axis is a continuum exactly on the band of
+:func:`.continua.continuum_band` and has no IKS off it; vertical ``z_E`` at ``rho_E = a5``
+and the ``z1``-axis family at :func:`.continua.zaxis_continuum_heights` have the arm along
+the axis, ``theta1`` free.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ import math
 import numpy as np
 
 from ..dh import fk, frames, wrap_angle
+from .continua import axis_point_continuum, chain_reaches, reach_tol
 from .polish import RESIDUAL_TOL
 from .regional import planar_2r, regional_branch
 from .wrist import wrist_angles
@@ -77,16 +84,25 @@ def _vertical(table, TE):
     px, py, h = TE[0, 3], TE[1, 3], TE[2, 3] - d1
     rho_e = math.hypot(px, py)
     out: list[tuple[np.ndarray, str]] = []
+    tol = reach_tol(a2, d4, a5)
     if rho_e <= FAMILY_TOL * (a2 + d4 + a5):
-        return out, True  # rotating the whole arm about z1 keeps the pose: a continuum
+        # Rotating the whole arm about z1 keeps the pose: a continuum iff the chain reaches S
+        # (continua.continuum_band), else nothing reaches it.
+        return out, bool(chain_reaches(math.hypot(a5, h), a2, d4, tol))
+    if abs(rho_e - a5) <= tol and axis_point_continuum(h, 0.0, a2, d4, tol):
+        return out, True  # S through the axis, the arm along it there (continua, mechanism 2)
     ux, uy = px / rho_e, py / rho_e
+    psi_e = math.atan2(py, px)
     for rho5, wname in ((rho_e + a5, "wrist in"), (rho_e - a5, "wrist out")):
         for s, sname in ((1.0, "shoulder front"), (-1.0, "shoulder back")):
             for e, ename in ((1.0, "elbow up"), (-1.0, "elbow down")):
                 ok, t1, t2, t3 = regional_branch(rho5 * ux, rho5 * uy, h, s, s * e, a2, d4)
+                if ok and rho5 == 0.0:
+                    # p5 on the axis: regional_branch measures theta1 from x1 (atan2(0, 0) = 0),
+                    # but the wrist-out link is radial, so the arm plane is the one through p_E.
+                    t1 += psi_e
                 if ok:
                     out.append((_arm(table, TE, t1, t2, t3), f"{wname}, {sname}, {ename}"))
-    psi_e = math.atan2(py, px)
     for z4s, t23, ename in ((1.0, 0.0, "elbow down"), (-1.0, math.pi, "elbow up")):
         s2 = (h - z4s * d4) / a2
         if abs(s2) > 1.0:
@@ -111,7 +127,12 @@ def _zaxis(table, TE):
     h = TE[2, 3] - d1
     psi = math.atan2(TE[1, 2], TE[0, 2])
     out: list[tuple[np.ndarray, str]] = []
-    infinite = False
+    tol = reach_tol(a2, d4, a5)
+    # S meets the axis at p5 = p_E -+ a5 z1 with a horizontal tangent there: with the arm along
+    # the axis theta1 is free (continua.zaxis_continuum_heights). Decided from the lengths, not
+    # from sin(theta2 + theta3) of planar_2r, which near a stretched arm is only sqrt(eps) exact.
+    if any(axis_point_continuum(h5, 0.0, a2, d4, tol) for h5 in (h + a5, h - a5)):
+        return out, True
     elbows = ((-1.0, "elbow up"), (1.0, "elbow down"))  # Table 1: elbow up is theta2 = pi/2 - alpha
     # Left / right: p5 on the axis, triangle Delta(d4, h5, a2).
     for h5, fname in ((h + a5, "no wrist flip"), (h - a5, "wrist flipped")):
@@ -119,9 +140,6 @@ def _zaxis(table, TE):
             for e, ename in elbows:
                 ok, t2, t3 = planar_2r(0.0, h5, e, a2, d4)
                 if not ok:
-                    continue
-                if abs(math.sin(t2 + t3)) <= 1e-12:
-                    infinite = True  # whole arm vertical: theta1 is free
                     continue
                 out.append((_arm(table, TE, t1, t2, t3), f"{lname}, {ename}, {fname}"))
     # Back / front: the arm in the plane of S, forearm plus wrist link along z4, Delta(d4 +- a5, h, a2).
@@ -136,7 +154,7 @@ def _zaxis(table, TE):
                 if length < 0:
                     t23 += math.pi  # z4 points away from p_E when a5 > d4
                 out.append((_arm(table, TE, t1, t2, t23 - t2), f"{bname}, {ename}, {fname}"))
-    return out, infinite
+    return out, False
 
 
 def solve_analytic_pose(table: np.ndarray, TE: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[str], bool]:

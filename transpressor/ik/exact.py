@@ -22,9 +22,11 @@ from .circle import (
     SAMPLE_TO_POLY,
     axis_crossings,
     circle_frame,
+    circle_frame_cs,
     tangency_branch,
     tangency_terms_cs,
 )
+from .continua import REACH_REL_TOL, axis_point_continuum, chain_reaches
 from .polish import RESIDUAL_TOL, newton_polish
 from .regional import planar_2r, regional_branch, z4_axis
 from .roots import real_roots
@@ -129,10 +131,13 @@ def sort_solutions(Q, R, count):
 
 @njit(cache=True)
 def solve_on_axis(phi, TE, table, Q, R, count, fr):
-    """Candidates with ``p5`` on the ``z1`` axis; returns ``(count, infinite)``."""
+    """Candidates with ``p5`` on the ``z1`` axis; returns the new count.
+
+    The continuum at such a point (arm along the axis) is decided before, by
+    :func:`axis_continuum`.
+    """
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     _px, _py, h, tx, ty, tz = circle_frame(TE, phi, a5, d1)
-    infinite = False
     for e in (1.0, -1.0):
         ok, t2, t3 = planar_2r(0.0, h, e, a2, d4)
         if not ok:
@@ -145,9 +150,7 @@ def solve_on_axis(phi, TE, table, Q, R, count, fr):
         C = -c23 * tz
         rr = np.hypot(A, B)
         if rr < 1e-12:
-            if abs(C) < 1e-12:
-                infinite = True
-            continue
+            continue  # arm along the axis with t_z != 0: z4 . t = c23 t_z for every theta1
         ratio = C / rr
         if abs(ratio) > 1.0 + 1e-9:
             continue
@@ -156,7 +159,75 @@ def solve_on_axis(phi, TE, table, Q, R, count, fr):
         off = np.arccos(ratio)
         count = try_arm(base + off, t2, t3, TE, table, Q, R, count, fr)
         count = try_arm(base - off, t2, t3, TE, table, Q, R, count, fr)
-    return count, infinite
+    return count
+
+
+@njit(cache=True)
+def axis_continuum(TE, table):
+    """``S`` meets the ``z1`` axis at a point where the arm along the axis gives a continuum
+    (:func:`.continua.axis_point_continuum`, within :data:`.continua.REACH_REL_TOL`)."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    tol = REACH_REL_TOL * (a2 + d4 + a5)
+    ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
+    for k in range(ncross):
+        px, py, h, _tx, _ty, tz = circle_frame(TE, crossings[k], a5, d1)
+        # axis_crossings is loose (1e-7); the continuum needs p5 on the axis to the tolerance.
+        if np.hypot(px, py) <= tol and axis_point_continuum(h, tz, a2, d4, tol):
+            return True
+    return False
+
+
+@njit(cache=True)
+def circle_reachable(TE, table):
+    """Some sample point of ``S`` is within the 3R chain's reach (:func:`.continua.chain_reaches`)."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    tol = REACH_REL_TOL * (a2 + d4 + a5)
+    for j in range(N_SAMPLES):
+        px, py, h, _tx, _ty, _tz = circle_frame_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a5, d1)
+        if chain_reaches(np.sqrt(px * px + py * py + h * h), a2, d4, tol):
+            return True
+    return False
+
+
+@njit(cache=True)
+def tangency_samples(TE, table, samples):
+    """``P`` at the :data:`.circle.N_SAMPLES` angles into ``samples``; returns ``(jmax, vanishes)``.
+
+    ``jmax`` is the sample of largest ``|P|``; ``vanishes``: ``P == 0`` to rounding, or within
+    rounding of the continuum family (see :data:`CONTINUUM_ZERO`).
+    """
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    pmax = 0.0
+    jmax = 0
+    mag = 0.0
+    bound = 0.0
+    for j in range(N_SAMPLES):
+        lhs, rhs, _delta, bnd = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
+        samples[j] = lhs - rhs
+        mag = max(mag, abs(lhs) + abs(rhs))
+        bound = max(bound, bnd)
+        if abs(samples[j]) > pmax:
+            pmax = abs(samples[j])
+            jmax = j
+    return jmax, pmax <= POLY_ZERO * mag or pmax <= CONTINUUM_ZERO * bound
+
+
+@njit(cache=True)
+def continuum_status(TE, table, samples):
+    """Decide the continua before any root is sought: ``(jmax, decided, infinite)``.
+
+    Fills ``samples`` with ``P`` (see :func:`tangency_samples`). If ``P`` vanishes, every
+    reachable point of ``S`` satisfies the tangency: a continuum iff some point is reachable
+    (for ``p_E`` on the axis and ``z_E = +-z1``, all of ``S`` or none of it, see
+    :func:`.continua.continuum_band`), else no IKS; ``decided`` either way. Otherwise the
+    one other continuum, at an axis point (:func:`axis_continuum`).
+    """
+    jmax, vanishes = tangency_samples(TE, table, samples)
+    if vanishes:
+        return jmax, True, circle_reachable(TE, table)
+    if axis_continuum(TE, table):
+        return jmax, True, True
+    return jmax, False, False
 
 
 @njit(cache=True)
@@ -211,31 +282,15 @@ def solve_generic(phi, TE, table, Q, R, count, fr):
 def solve_pose_exact(TE, table, Q, R):
     """All IKS of one pose into ``Q`` (rows) and ``R`` (residuals); returns ``(count, infinite)``."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
-    scale = a2 + d4 + a5
     fr = np.empty((7, 4, 4))
     dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
     if dist > (a2 + d4 + a5) * (1.0 + 1e-12):
         return 0, False
     m = N_SAMPLES
     samples = np.empty(m)
-    pmax = 0.0
-    jmax = 0
-    mag = 0.0
-    bound = 0.0
-    reach = False
-    for j in range(m):
-        lhs, rhs, delta, bnd = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
-        samples[j] = lhs - rhs
-        mag = max(mag, abs(lhs) + abs(rhs))
-        bound = max(bound, bnd)
-        if delta >= 0:
-            reach = True
-        if abs(samples[j]) > pmax:
-            pmax = abs(samples[j])
-            jmax = j
-    if pmax <= POLY_ZERO * mag or pmax <= CONTINUUM_ZERO * bound:
-        # P == 0 (to rounding): every reachable point of S satisfies tangency, a continuum of IKS.
-        return 0, reach
+    jmax, decided, infinite = continuum_status(TE, table, samples)
+    if decided:
+        return 0, infinite
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
     shifted = np.empty(m)
@@ -252,12 +307,8 @@ def solve_pose_exact(TE, table, Q, R):
         phi = phi0 + 2.0 * np.arctan(roots[k])
         count = solve_generic(phi, TE, table, Q, R, count, fr)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
-    infinite = False
     for k in range(ncross):
-        count, inf_k = solve_on_axis(crossings[k], TE, table, Q, R, count, fr)
-        infinite = infinite or inf_k
-    if infinite:
-        return 0, True
+        count = solve_on_axis(crossings[k], TE, table, Q, R, count, fr)
     sort_solutions(Q, R, count)
     return count, False
 

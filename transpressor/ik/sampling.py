@@ -5,6 +5,8 @@ shoulder/elbow branches of the 3R chain, bracket sign changes between neighbouri
 samples, refine each bracket by bisection and polish the result like the exact
 solver does. Solutions whose tangency does not change sign between samples (two
 roots between neighbours, or a double root) are missed: that is the method's limit.
+Continua are decided first, as the exact solver does (:func:`.exact.continuum_status`):
+there the sampled tangency is rounding noise and its sign changes mean nothing.
 """
 
 from __future__ import annotations
@@ -12,12 +14,17 @@ from __future__ import annotations
 import numpy as np
 from .._jit import njit
 
-from .exact import alloc_outputs, branch_tangency, sort_solutions, try_arm
+from .circle import N_SAMPLES
+from .exact import alloc_outputs, branch_tangency, continuum_status, sort_solutions, try_arm
 
 
 @njit(cache=True)
 def solve_pose_sampling(TE, table, n, Q, R):
+    """IKS of one pose into ``Q``/``R``; returns ``(count, infinite)``."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    _jmax, decided, infinite = continuum_status(TE, table, np.empty(N_SAMPLES))
+    if decided:
+        return 0, infinite
     fr = np.empty((7, 4, 4))
     count = 0
     g = np.empty(n)
@@ -48,13 +55,13 @@ def solve_pose_sampling(TE, table, n, Q, R):
                 if ok:
                     count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
     sort_solutions(Q, R, count)
-    return count
+    return count, False
 
 
 @njit(cache=True)
 def solve_batch_sampling(Ts, table, n):
-    """Batch driver with the same outputs as :func:`.exact.solve_batch_exact` (never ``infinite``)."""
+    """Batch driver with the same outputs as :func:`.exact.solve_batch_exact`."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in range(Ts.shape[0]):
-        cnt[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+        cnt[k], inf[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
     return Q, R, cnt, inf
