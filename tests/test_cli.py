@@ -74,4 +74,5 @@ def test_demo_writes_urdf_and_solves_the_paper_pose(tmp_path):
     out = _run("demo", "--out", str(tmp_path))
     assert out.exit_code == 0, out.output
     assert "16 solution(s)" in out.output
+    assert "http" not in out.output  # no live URL without --serve: the server ends with the command
     assert (tmp_path / "transpressor.urdf").read_text() == Transpressor().urdf()

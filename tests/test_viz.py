@@ -1,4 +1,14 @@
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
 import numpy as np
+import psutil
 import pytest
 from browser import hue_present, screenshot
 from click.testing import CliRunner
@@ -6,16 +16,17 @@ from click.testing import CliRunner
 from transpressor import Transpressor
 from transpressor.cli import main
 from transpressor.poses import paper_pose
-from transpressor.viz import show_solutions
+from transpressor.viewer_server import exposure_warning
+from transpressor.viz import show_solutions, start_viewer
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
 def viewer():
-    import meshcat
-
-    return meshcat.Visualizer()
+    vis = start_viewer()
+    yield vis
+    vis.window.server.close()
 
 
 def _shots(viewer, layout, tmp_path):
@@ -78,3 +89,123 @@ def test_cli_view_bad_input_gives_messages(tmp_path):
     assert r.exit_code == 0 and "0 solutions" in r.output and (tmp_path / "y.html").exists()
     r = CliRunner().invoke(main, ["view", "--no-server"])
     assert r.exit_code != 0 and "--html" in r.output
+
+
+# ----------------------------------------------------------------- exposure and child processes (issue 12)
+def _start_view(tmp_path, *extra):
+    """``transpressor view`` serving, as a subprocess; returns it, its stdout lines so far and a stderr reader."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    cmd = [sys.executable, "-m", "transpressor.cli", "view", "--xyz", "1", "1", "1", "--html", str(tmp_path / "v.html"), *extra]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
+    out = []
+    deadline = time.monotonic() + 120
+    while not any("live meshcat viewer at" in line for line in out):
+        assert proc.poll() is None, (out, proc.stderr.read())
+        try:
+            out.append(lines.get(timeout=max(0.1, deadline - time.monotonic())))
+        except queue.Empty:
+            proc.kill()
+            pytest.fail(f"no live viewer within 120 s: {out}")
+    return proc, out
+
+
+def _listening(pids):
+    socks = []
+    for pid in pids:
+        try:
+            socks += [c for c in psutil.Process(pid).net_connections("inet") if c.status == psutil.CONN_LISTEN]
+        except psutil.NoSuchProcess:
+            pass
+    return socks
+
+
+def _gone(pids, timeout=5.0):
+    """Every pid has ended (a zombie of a re-parented child counts: it holds no socket)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        alive = []
+        for pid in pids:
+            try:
+                if psutil.Process(pid).status() != psutil.STATUS_ZOMBIE:
+                    alive.append(pid)
+            except psutil.NoSuchProcess:
+                pass
+        if not alive:
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def _port_free(port):
+    """Nothing listens on ``port`` (SO_REUSEADDR: the closed connections' TIME_WAIT does not count)."""
+    with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return False
+    return True
+
+
+def test_view_serves_on_loopback_only_and_sigterm_ends_the_server(tmp_path):
+    proc, out = _start_view(tmp_path)
+    try:
+        children = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
+        assert children, "the meshcat server should be a child process"
+        socks = _listening([proc.pid, *children])
+        ports = {c.laddr.port for c in socks}
+        url = next(line for line in out if "live meshcat viewer at" in line)
+        assert len(socks) >= 2 and any(f":{p}/" in url for p in ports), (socks, url)  # zmq and http
+        assert all(c.laddr.ip == "127.0.0.1" for c in socks), socks
+    finally:
+        proc.send_signal(signal.SIGTERM)
+    proc.wait(10)
+    assert _gone(children), "a child outlived SIGTERM to the viewer"
+    assert all(_port_free(p) for p in ports)
+    assert proc.stderr.read().count("warning") == 0
+
+
+def test_view_on_all_interfaces_warns_and_its_server_dies_with_a_sigkilled_parent(tmp_path):
+    proc, out = _start_view(tmp_path, "--host", "0.0.0.0")
+    try:
+        children = [c.pid for c in psutil.Process(proc.pid).children(recursive=True)]
+        socks = _listening(children)
+        # The browser side on every interface as asked; the ZeroMQ command socket stays on loopback.
+        assert {c.laddr.ip for c in socks} == {"0.0.0.0", "127.0.0.1"}, socks
+    finally:
+        proc.kill()
+    proc.wait(10)
+    assert _gone(children), "the meshcat server outlived its SIGKILLed parent"
+    err = proc.stderr.read()
+    assert "reachable from other machines" in err and len([x for x in err.splitlines() if "warning" in x]) == 1
+
+
+def test_view_without_server_prints_no_url(tmp_path):
+    r = CliRunner().invoke(main, ["view", "--xyz", "1", "1", "1", "--html", str(tmp_path / "n.html"), "--no-server"])
+    assert r.exit_code == 0 and (tmp_path / "n.html").exists(), r.output
+    assert "http" not in r.output and "offline viewer written to" in r.output
+    r = CliRunner().invoke(main, ["view", "--no-server", "--html", str(tmp_path / "m.html"), "--host", "0.0.0.0"])
+    assert r.exit_code != 0 and "--host" in r.output
+
+
+def test_python_viewer_is_loopback_and_close_frees_it():
+    vis = start_viewer()
+    server = vis.window.server
+    socks = _listening([server.pid])
+    assert len(socks) == 2 and all(c.laddr.ip == "127.0.0.1" for c in socks), socks
+    server.close()
+    assert server.proc.returncode is not None and all(_port_free(c.laddr.port) for c in socks)
+
+
+def test_exposure_warning_only_off_loopback():
+    for host in ("127.0.0.1", "127.0.0.2", "::1", "localhost"):
+        assert exposure_warning(host) is None
+    for host in ("0.0.0.0", "::", "192.168.1.5", "myhost.example"):
+        assert "reachable from other machines" in exposure_warning(host)
+
+
+def test_view_on_a_host_that_is_not_this_machine_is_a_clear_error():
+    r = CliRunner().invoke(main, ["view", "--host", "192.0.2.1"])  # TEST-NET-1: never a local address
+    assert r.exit_code != 0 and "192.0.2.1" in r.output and "Traceback" not in r.output

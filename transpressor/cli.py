@@ -112,16 +112,26 @@ def engine_options(f):
     return wrapper
 
 
-def _serve_until_interrupted(url: str) -> None:
-    """Keep this process (and its meshcat server) alive until Ctrl-C."""
+def _serve_until_interrupted(url: str, host: str) -> None:
+    """Keep this process (and its meshcat server) alive until Ctrl-C, SIGTERM or SIGHUP.
+
+    Call it inside :func:`~.viewer_server.ending_with_signals`, which turns SIGTERM/SIGHUP
+    into ``SystemExit`` and stops the server on the way out.
+    """
     import time
 
+    from .viewer_server import exposure_warning
+
+    warning = exposure_warning(host)
+    if warning:
+        click.echo(warning, err=True)
     click.echo(f"live meshcat viewer at {url}  (Ctrl-C to stop)")
     try:
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
         pass
+
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -193,10 +203,12 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 @click.option("--path", "path_ij", type=int, nargs=2, default=None, help="Animate the certified path between solutions I J.")
 @click.option("--html", "html", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write a self-contained offline HTML.")
 @click.option("--no-server", is_flag=True, help="Do not keep serving: write --html and exit.")
-def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool) -> None:
+@click.option("--host", default=None, help="Interface the live viewer listens on (default 127.0.0.1: this machine only).")
+def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool, host: str | None) -> None:
     """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
     from .poses import as_pose_batch
-    from .viz import show_solutions
+    from .viewer_server import LOOPBACK, ending_with_signals
+    from .viz import show_solutions, start_viewer
 
     try:
         T = as_pose_batch(poses[0])[0][0]
@@ -204,20 +216,30 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
         raise click.ClickException(str(exc)) from exc
     if no_server and html is None:
         raise click.UsageError("--no-server needs --html FILE")
-    try:
-        v = show_solutions(robot, T, layout=layout, path=tuple(path_ij) if path_ij else None)
-    except ValueError as exc:
-        raise click.ClickException(str(exc)) from exc
-    for m in v.messages:
-        click.echo(m)
-    for node in v.nodes:
-        click.echo(f"  {node}")
-    if html is not None:
-        html.parent.mkdir(parents=True, exist_ok=True)
-        html.write_text(v.static_html())
-        click.echo(f"offline viewer written to {html}")
-    if not no_server:
-        _serve_until_interrupted(v.viewer.url())
+    if no_server and host is not None:
+        raise click.UsageError("--host applies to the live viewer only; drop it or --no-server")
+    host = host or LOOPBACK
+    # The scene lives in a meshcat server even for --no-server (static_html asks it); it is
+    # stopped on every way out, and its URL is printed only when it stays up.
+    with ending_with_signals():
+        try:
+            vis = start_viewer(host)
+        except (RuntimeError, ValueError) as exc:
+            raise click.ClickException(str(exc)) from exc
+        try:
+            v = show_solutions(robot, T, layout=layout, viewer=vis, path=tuple(path_ij) if path_ij else None)
+        except ValueError as exc:
+            raise click.ClickException(str(exc)) from exc
+        for m in v.messages:
+            click.echo(m)
+        for node in v.nodes:
+            click.echo(f"  {node}")
+        if html is not None:
+            html.parent.mkdir(parents=True, exist_ok=True)
+            html.write_text(v.static_html())
+            click.echo(f"offline viewer written to {html}")
+        if not no_server:
+            _serve_until_interrupted(v.viewer.url(), host)
 
 
 @main.command()
@@ -378,8 +400,11 @@ def compare_ur5(n_poses: int, starts: int) -> None:
 @robot_options
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)
 @click.option("--serve", is_flag=True, help="Also serve the viewer live until Ctrl-C.")
-def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
+@click.option("--host", default=None, help="With --serve: interface the live viewer listens on (default 127.0.0.1: this machine only).")
+def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> None:
     """The main job on the given robot (default: the paper's a2=3, d4=2, a5=1/2)."""
+    if host is not None and not serve:
+        raise click.UsageError("--host applies to the live viewer only: add --serve")
     ctx = click.get_current_context()
     ctx.invoke(info, a2=robot.a2, d4=robot.d4, a5=robot.a5, d1=robot.d1)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -394,14 +419,21 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
 
     click.echo("\nSect. 4, singularity-free changes of solution:")
     click.echo(format_report(cusp_report(robot, progress=True)))
-    from .viz import show_solutions
+    from .viewer_server import LOOPBACK, ending_with_signals
+    from .viz import show_solutions, start_viewer
 
-    v = show_solutions(robot, T, layout="grid")
-    html = out_dir / "viewer.html"
-    html.write_text(v.static_html())
-    click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
-    if serve:
-        _serve_until_interrupted(v.viewer.url())
+    host = host or LOOPBACK
+    with ending_with_signals():  # the meshcat server ends with this command, however it ends
+        try:
+            vis = start_viewer(host)
+        except (RuntimeError, ValueError) as exc:
+            raise click.ClickException(str(exc)) from exc
+        v = show_solutions(robot, T, layout="grid", viewer=vis)
+        html = out_dir / "viewer.html"
+        html.write_text(v.static_html())
+        click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
+        if serve:
+            _serve_until_interrupted(v.viewer.url(), host)
 
 
 if __name__ == "__main__":

@@ -20,11 +20,35 @@ import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
+from meshcat.visualizer import ViewerWindow
 from pinocchio.visualize import MeshcatVisualizer
 
 from .paths import find_path, sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
+from .viewer_server import LOOPBACK, ViewerServer
+
+
+class _Window(ViewerWindow):
+    """meshcat's window on a :class:`~.viewer_server.ViewerServer`: it owns the server
+    (``server_proc``, as meshcat's own does) and prints no URL (the caller says whether the
+    server stays up)."""
+
+    def __init__(self, server: ViewerServer) -> None:
+        self.server = server
+        self.server_proc = server.proc
+        self.zmq_url = server.zmq_url
+        self.web_url = server.web_url
+        self.connect_zmq()
+
+
+def start_viewer(host: str = LOOPBACK) -> meshcat.Visualizer:
+    """A ``meshcat.Visualizer`` on a new server listening on ``host`` only (default loopback).
+
+    The server is a child process that ends with this one (see :mod:`.viewer_server`);
+    ``vis.window.server.close()`` stops it earlier.
+    """
+    return meshcat.Visualizer(window=_Window(ViewerServer(host)))
 
 
 def solution_colours(class_ids: np.ndarray) -> list[tuple[float, float, float]]:
@@ -100,13 +124,14 @@ def show_solutions(
     ----------
     layout : ``"overlay"`` (all at the base, semi-transparent) or ``"grid"`` (side by side,
         the target frame drawn at each copy).
-    viewer : a ``meshcat.Visualizer`` to draw into (default: start a new local server).
+    viewer : a ``meshcat.Visualizer`` to draw into (default: :func:`start_viewer`, a new
+        server on 127.0.0.1).
     path : ``(I, J)`` solution indices to animate (meshcat ``Animation``) with the tool's trace.
     """
     if layout not in ("overlay", "grid"):
         raise ValueError(f"layout must be 'overlay' or 'grid', got {layout!r}")
     res = robot.ik(T)
-    vis = viewer if viewer is not None else meshcat.Visualizer()
+    vis = viewer if viewer is not None else start_viewer()
     vis.delete()
     messages = [f"{res.count} solutions" + (" (a continuous family: none drawn)" if res.infinite else "")]
     models = robot.model()

@@ -1,0 +1,239 @@
+"""The meshcat server this project starts: bound to one interface, ending with its parent.
+
+``meshcat.Visualizer()`` spawns ``meshcat.servers.zmqserver``, whose tornado HTTP/websocket
+server listens on every interface (``app.listen(port)`` without an address; meshcat 0.3.2
+has no option for it) while it prints a 127.0.0.1 URL, and whose process outlives a parent
+that is killed. Here the same server (meshcat's ``ZMQWebSocketBridge``, unpatched) runs in a
+child started by :class:`ViewerServer`:
+
+- the HTTP/websocket server listens on ``host`` only (default ``127.0.0.1``); the ZeroMQ
+  command socket, which only this process talks to, always on ``127.0.0.1``;
+- the child ends with its parent: ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` (Linux, set by the
+  child itself, so no ``preexec_fn`` runs between fork and exec) and, everywhere, a watchdog
+  that stops it once its parent pid changes (the parent died and it was re-parented);
+- the parent stops it with :meth:`ViewerServer.close`, :func:`stop_all` (also at exit), or
+  :func:`ending_with_signals`, which turns SIGTERM/SIGHUP into ``SystemExit`` so the
+  ``finally`` clauses run, as Ctrl-C does with ``KeyboardInterrupt``.
+
+Run as ``python -m transpressor.viewer_server --host H --parent-pid P``: prints
+``zmq_url=...`` and ``web_url=...`` on stdout, then nothing more.
+"""
+
+from __future__ import annotations
+
+import argparse
+import atexit
+import contextlib
+import ipaddress
+import os
+import signal
+import socket
+import subprocess
+import sys
+from typing import Iterator
+
+LOOPBACK = "127.0.0.1"
+STOP_TIMEOUT = 5.0  # seconds between SIGTERM and SIGKILL for a server that does not stop
+WATCHDOG_MS = 500
+
+_running: set["ViewerServer"] = set()
+
+
+def is_loopback(host: str) -> bool:
+    """``host`` is ``localhost`` or a loopback address (then no other machine can connect)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: it may resolve to any interface
+
+
+def exposure_warning(host: str) -> str | None:
+    """One-line warning when the viewer listens on ``host`` reachable from other machines."""
+    if is_loopback(host):
+        return None
+    return (
+        f"warning: the viewer listens on {host}: it is reachable from other machines "
+        "(anyone who can connect sees the scene; there is no authentication)"
+    )
+
+
+def check_bindable(host: str) -> None:
+    """Raise ``ValueError`` naming ``host`` unless a socket can listen on it here.
+
+    meshcat's port search takes any ``OSError`` for "port in use" and would try 1000 ports
+    (each with a name look-up) for an address that is not this machine's.
+    """
+    if not isinstance(host, str) or not host:
+        raise ValueError(f"host must be a non-empty host name or address, got {host!r}")
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except OSError as exc:
+        raise ValueError(f"host {host!r} does not resolve: {exc}") from None
+    err: OSError | None = None
+    for family, kind, proto, _name, addr in infos:
+        try:
+            with socket.socket(family, kind, proto) as s:
+                s.bind(addr)
+            return
+        except OSError as exc:
+            err = exc
+    raise ValueError(f"cannot listen on host {host!r} on this machine: {err}")
+
+
+class ViewerServer:
+    """A meshcat server in a child process; ``zmq_url`` for ``meshcat.Visualizer``, ``web_url`` for browsers.
+
+    Parameters
+    ----------
+    host : interface for the HTTP/websocket server (``127.0.0.1`` by default; ``0.0.0.0``
+        or ``::`` for every interface). The ZeroMQ socket is always on ``127.0.0.1``.
+    """
+
+    def __init__(self, host: str = LOOPBACK) -> None:
+        check_bindable(host)
+        self.host = host
+        args = [sys.executable, "-u", "-m", __name__, "--host", host, "--parent-pid", str(os.getpid())]
+        env = dict(os.environ)
+        # The child imports this package from where the parent did (a source checkout too).
+        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH", "")) if p)
+        # Own process group: a Ctrl-C in the terminal reaches the parent only, which then stops
+        # the server in order (and prints nothing half-way from the child).
+        self.proc = subprocess.Popen(
+            args, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, start_new_session=True
+        )
+        _running.add(self)
+        try:
+            self.zmq_url = self._read("zmq_url=")
+            self.web_url = self._read("web_url=")
+        except BaseException:
+            self.close()
+            raise
+        # The child sends nothing more (its stdout and stderr now go to /dev/null): close our ends.
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+
+    def _read(self, key: str) -> str:
+        line = self.proc.stdout.readline().decode("utf-8", "replace").strip()
+        if not line.startswith(key):
+            err = self.proc.stderr.read().decode("utf-8", "replace").strip() if self.proc.poll() is not None else ""
+            raise RuntimeError(f"the meshcat server did not start on host {self.host!r}: {err.splitlines()[-1] if err else line!r}")
+        return line[len(key):]
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def close(self) -> None:
+        """Stop the server (SIGTERM, SIGKILL after :data:`STOP_TIMEOUT`) and reap it; idempotent."""
+        _running.discard(self)
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(STOP_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        for f in (self.proc.stdout, self.proc.stderr):
+            if f is not None and not f.closed:
+                f.close()
+
+    def __enter__(self) -> "ViewerServer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def stop_all() -> None:
+    """Stop every server started by this process."""
+    for server in list(_running):
+        server.close()
+
+
+atexit.register(stop_all)
+
+
+def _exit_on_signal(signum, _frame):
+    raise SystemExit(128 + signum)
+
+
+@contextlib.contextmanager
+def ending_with_signals() -> Iterator[None]:
+    """Within: SIGTERM and SIGHUP raise ``SystemExit(128 + signum)`` (SIGINT raises
+    ``KeyboardInterrupt`` as usual); on leaving, by any route, every server is stopped."""
+    sigs = [signal.SIGTERM] + ([signal.SIGHUP] if hasattr(signal, "SIGHUP") else [])
+    old = {s: signal.signal(s, _exit_on_signal) for s in sigs}
+    try:
+        yield
+    finally:
+        try:
+            stop_all()
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+
+
+# ----------------------------------------------------------------- the child's side
+def _die_with_parent(parent_pid: int) -> None:
+    """SIGTERM to this process when its parent dies (Linux); exit now if it already has."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+    if os.getppid() != parent_pid:  # the parent died before prctl took effect
+        os._exit(0)
+
+
+def _serve(host: str, parent_pid: int | None) -> None:
+    import tornado.ioloop
+    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+    class Bridge(ZMQWebSocketBridge):
+        """meshcat's bridge with its HTTP/websocket server bound to ``host``."""
+
+        def make_app(self):
+            app = super().make_app()
+            listen = app.listen
+            # meshcat calls app.listen(port, **ssl_kwargs) while it looks for a free port.
+            app.listen = lambda port, **kw: listen(port, address=host, **kw)
+            return app
+
+    if parent_pid is not None:
+        _die_with_parent(parent_pid)
+    # The bridge's own host is the ZeroMQ interface and the host of its URL: loopback. A browser
+    # on this machine reaches a wildcard bind there too; a specific address only at itself.
+    bridge = Bridge(host=LOOPBACK)
+    if host not in ("0.0.0.0", "::"):
+        shown = f"[{host}]" if ":" in host else host  # an IPv6 literal in a URL
+        bridge.web_url = bridge.web_url.replace(f"//{LOOPBACK}:", f"//{shown}:", 1)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    # Nothing more reaches the parent's pipes, which it closes now: meshcat logs every websocket.
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    os.dup2(devnull, 2)
+    if parent_pid is not None:
+        def watchdog():
+            if os.getppid() != parent_pid:
+                bridge.ioloop.stop()
+
+        tornado.ioloop.PeriodicCallback(watchdog, WATCHDOG_MS).start()
+    bridge.run()
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--host", default=LOOPBACK, help="interface of the HTTP/websocket server")
+    parser.add_argument("--parent-pid", type=int, default=None, help="end when this process ends")
+    args = parser.parse_args(argv)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop (SIGTERM)
+    _serve(args.host, args.parent_pid)
+
+
+if __name__ == "__main__":
+    main()
