@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .determinant import bracket
+from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_route
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 
@@ -174,21 +175,24 @@ def certify_path(robot: Transpressor, waypoints, initial: int = 64) -> PathCerti
 
 @dataclass(frozen=True)
 class PathResult:
-    """Outcome of :func:`find_path`: ``status`` is ``"certified"``, ``"impossible"`` or ``"not_found"``."""
+    """Outcome of :func:`find_path`.
+
+    ``status``: ``"certified"``, ``"impossible"`` (the ends differ in the sign of a factor of
+    ``det J``, or an end is singular) or ``"not_found"`` (no construction was certified; not
+    expected within a class, see ``docs/aspects.md``). ``method``: the construction of the
+    certified path, ``"linear"`` (a straight joint path over a ``2 pi`` lift), ``"fibration"``
+    (fibre coordinates over the straight base path) or ``"fibration-via-c4"`` (over the base
+    route through ``c4^2 = 1``); ``None`` otherwise.
+    """
 
     status: str
     reason: str
     certificate: PathCertificate | None = None
+    method: str | None = None
 
     @property
     def waypoints(self) -> np.ndarray | None:
         return None if self.certificate is None else self.certificate.waypoints
-
-
-class _Found(Exception):
-    def __init__(self, x):
-        super().__init__()
-        self.x = np.array(x)
 
 
 def sample_polyline(waypoints: np.ndarray, n: int) -> np.ndarray:
@@ -206,7 +210,7 @@ def shortest_lift(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
     return q_from + d
 
 
-def _lifts(q_from, q_to):
+def joint_lifts(q_from, q_to):
     """The shortest lift first, then each joint taken the other way round."""
     base = shortest_lift(q_from, q_to)
     yield base
@@ -216,94 +220,104 @@ def _lifts(q_from, q_to):
         yield alt
 
 
-def _margin_along(det_along, W, sign, n=160):
-    """Sampled ``min(sign * det J)`` along a polyline, the objective of the waypoint search."""
-    t = np.linspace(0, 1, n)
-    return min(float(np.min(sign * det_along(W[k], W[k + 1] - W[k], t))) for k in range(len(W) - 1))
+def _joint_vector(name: str, q) -> np.ndarray:
+    try:
+        v = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a joint vector of shape (6,), got {type(q).__name__}") from None
+    if v.shape != (6,):
+        raise ValueError(f"{name} must have shape (6,), got {np.shape(q)}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return v
 
 
-def search_waypoints(det_along, accept, q0, lifts, sign, enough, max_waypoints=2, restarts=6, seed=0):
-    """Place 1 to ``max_waypoints`` intermediate waypoints by Nelder-Mead on the sampled margin.
+MAX_SEGMENTS = 2048  # a polyline of a fibre curve needing more is given up (the next route is tried)
 
-    ``det_along(q, dq, lam)`` evaluates ``det J`` on a segment; ``accept(W)`` returns a
-    verdict object for a candidate polyline or ``None``. Returns ``(verdict, m)`` or ``(None, 0)``.
+
+def _certified_polyline(robot: Transpressor, curve: FibreCurve) -> PathCertificate | None:
+    """The coarsest sub-polyline of ``curve``'s samples, refined where certification fails.
+
+    Starts from the route's corners and 8 equal pieces; a segment that :func:`certify_path`
+    does not certify is split at its middle sample, until every segment is certified (then
+    the whole polyline is certified once more, for the returned certificate), a failing
+    segment joins neighbouring samples, or :data:`MAX_SEGMENTS` is reached (``None``).
     """
-    from scipy.optimize import minimize
-
-    rng = np.random.default_rng(seed)
-    for m in range(1, max_waypoints + 1):
-        lam = np.linspace(0, 1, m + 2)[1:-1, None]
-        for lift in lifts:
-            straight = q0 + lam * (lift - q0)
-            for r in range(restarts):
-                x0 = (straight + (rng.normal(scale=0.5, size=straight.shape) if r else 0.0)).ravel()
-
-                def objective(x, lift=lift):
-                    margin = _margin_along(det_along, np.vstack([q0, x.reshape(m, 6), lift]), sign)
-                    if margin > enough:
-                        raise _Found(x)  # clearly positive: stop optimising, go check
-                    return -margin
-
-                try:
-                    sol = minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 1500, "xatol": 1e-4, "fatol": 1e-6})
-                    x, margin = sol.x, -sol.fun
-                except _Found as found:
-                    x, margin = found.x, enough
-                if margin > 0:
-                    verdict = accept(np.vstack([q0, x.reshape(m, 6), lift]))
-                    if verdict is not None:
-                        return verdict, m
-    return None, 0
+    Q, n = curve.q, len(curve.q)
+    todo = sorted(set(np.linspace(0, n - 1, 9).astype(int)) | set(curve.corners.tolist()))
+    stack = list(zip(todo[:-1], todo[1:]))[::-1]
+    done: list[int] = [0]
+    while stack:
+        i, j = stack.pop()
+        if certify_path(robot, Q[[i, j]]).certified:
+            done.append(j)
+            continue
+        if j - i <= 1 or len(done) + len(stack) >= MAX_SEGMENTS:
+            return None
+        k = (i + j) // 2
+        stack += [(k, j), (i, k)]
+    cert = certify_path(robot, Q[done])
+    return cert if cert.certified else None
 
 
-def find_path(
-    robot: Transpressor, q_from, q_to, max_waypoints: int = 2, restarts: int = 6, seed: int = 0
-) -> PathResult:
+def _worth_certifying(robot: Transpressor, q0: np.ndarray, q1: np.ndarray) -> bool:
+    """Screen of a straight path on 257 samples: no sign change of ``det J``, and ``|det J|``
+    below ``1e-4`` of its scale on at most 2% of it. A path that creeps along the singular set
+    (both ends near it, e.g. ``c3 ~ 1e-8`` at both) costs the certifier millions of
+    evaluations; the fibre construction, which moves into the middle of the aspect, is then
+    certified much faster. The screen only chooses what to try: every returned path is certified.
+    """
+    d = robot.det_jacobian(q0 + np.linspace(0.0, 1.0, 257)[:, None] * (q1 - q0))
+    if (np.sign(d) != np.sign(d[0])).any():
+        return False
+    return bool(np.mean(np.abs(d) < 1e-4 * robot.a2 * det_scale(robot)) <= 0.02)
+
+
+def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
     """A certified singularity-free path from ``q_from`` to (a ``2 pi`` lift of) ``q_to``.
 
-    Tries, in order: linear paths over the joint lifts; the paper's adjustment (one
-    intermediate waypoint shifted along ``theta1``); then 1 to ``max_waypoints`` free
-    intermediate waypoints placed by Nelder-Mead to maximise the sampled margin of
-    ``sign(det J)``. Every returned path is certified by :func:`certify_path`. When the
-    two ends lie in different classes ``(sign c3, sign B)`` no path can exist (a factor
-    must change sign on the way): ``"impossible"``, with the factor named.
+    Tries, in order: the straight joint path over each of the 7 lifts of :func:`joint_lifts`
+    (often certified, and the shortest); the fibre-coordinate curve over the straight base
+    path; the fibre-coordinate curve over the base route through ``c4^2 = 1``, which provably
+    avoids ``rho = 0`` (:mod:`transpressor.fibration`, ``docs/aspects.md``). A curve is
+    sampled into a polyline refined until :func:`certify_path` certifies it. Within a class
+    ``(sign c3, sign B)`` the last construction always exists (each class is one aspect);
+    across classes no path can exist (a factor must change sign on the way): ``"impossible"``,
+    with the factor named.
+
+    Parameters
+    ----------
+    q_from, q_to : ``(6,)`` joint vectors (DH, radians, any lift).
+
+    Returns
+    -------
+    PathResult
+        With the certificate (its ``waypoints`` start at ``q_from`` and end at a ``2 pi``
+        lift of ``q_to``) and the ``method`` used.
     """
-    q0 = np.asarray(q_from, dtype=float)
-    q1 = np.asarray(q_to, dtype=float)
+    q0, q1 = _joint_vector("q_from", q_from), _joint_vector("q_to", q_to)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
-        return PathResult("impossible", "an end point is singular (det J = 0)")
+        return PathResult("impossible", "an end point is singular (a factor of det J is within tolerance of 0)")
     if c0[0] != c1[0]:
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
         return PathResult("impossible", "the factor B has opposite signs at the ends")
-    lifts = list(_lifts(q0, q1))
-    for lift in lifts:
+    for k, lift in enumerate(joint_lifts(q0, q1)):
+        if not _worth_certifying(robot, q0, lift):
+            continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
-            return PathResult("certified", "linear path", cert)
-    base = lifts[0]
-    mid = (q0 + base) / 2
-    for shift in (0.1, -0.1, 0.25, -0.25, 0.5, -0.5, 1.0, -1.0):
-        cert = certify_path(robot, np.stack([q0, mid + [shift, 0, 0, 0, 0, 0], base]))
-        if cert.certified:
-            return PathResult("certified", f"paper's adjustment: midpoint shifted by {shift:+g} rad in theta1", cert)
-
-    def accept(W):
-        cert = certify_path(robot, W)
-        return cert if cert.certified else None
-
-    cert, m = search_waypoints(
-        lambda q, dq, lam: _det_along(robot, q, dq, lam),
-        accept,
-        q0,
-        lifts[:3],
-        float(np.sign(robot.det_jacobian(q0))),
-        0.02 * robot.a2 * det_scale(robot),
-        max_waypoints,
-        restarts,
-        seed,
-    )
-    if cert is not None:
-        return PathResult("certified", f"{m} optimised waypoint(s)", cert)
-    return PathResult("not_found", "no certified path found by the search (none is proven impossible)")
+            which = "shortest lift" if k == 0 else f"theta{k} the other way round"
+            return PathResult("certified", f"linear path ({which})", cert, "linear")
+    for route in (straight_route(robot, q0, q1, c0[0]), via_c4_route(robot, q0, q1, c0[0])):
+        curve = fibre_curve(robot, q0, q1, route, c0[1])
+        cert = None if curve is None else _certified_polyline(robot, curve)
+        if cert is not None:
+            bound = "sampled" if route.rho_bound is None else f"proven >= {route.rho_bound:.3g}"
+            reason = (
+                f"fibre coordinates over a {len(route.corners) - 1}-leg base path, "
+                f"{len(cert.waypoints) - 1} segments; rho {bound}, sampled min {curve.rho_min_sampled:.3g}"
+            )
+            return PathResult("certified", reason, cert, route.method)
+    return PathResult("not_found", "no construction was certified (not expected within a class: please report)")

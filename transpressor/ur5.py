@@ -4,7 +4,7 @@ The UR5 is known to be non-cuspidal: each aspect (connected region of one ``det 
 sign) holds one IKS of a pose, so a same-sign pair of IKS cannot be joined without a
 singularity. Its URDF is loaded through the same Pinocchio layer as the Transpressor
 (``det J`` of Pinocchio's ``tool0`` Jacobian); its IKS come from an all-solutions
-multi-start Newton search, and the same waypoint search as :func:`transpressor.paths.find_path`
+multi-start Newton search, and a Nelder-Mead waypoint search (:func:`search_waypoints`)
 looks for a path along which ``det J`` keeps its sign (checked by dense sampling: there is
 no closed-form ``det J`` to certify with, and a found path would contradict the literature).
 """
@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .pinocchio_model import PinocchioModels, frame_jacobians, frame_placements, models_from_urdf_string
-from .paths import _lifts, search_waypoints
+from .paths import joint_lifts
 
 
 def example_robot_data_share() -> Path:
@@ -67,6 +67,53 @@ def all_ik(models: PinocchioModels, T: np.ndarray, starts: int = 400, iters: int
     return np.array(sorted(found, key=tuple)).reshape(-1, 6)
 
 
+class _Found(Exception):
+    def __init__(self, x):
+        super().__init__()
+        self.x = np.array(x)
+
+
+def _margin_along(det_along, W, sign, n=160):
+    """Sampled ``min(sign * det J)`` along a polyline, the objective of the waypoint search."""
+    t = np.linspace(0, 1, n)
+    return min(float(np.min(sign * det_along(W[k], W[k + 1] - W[k], t))) for k in range(len(W) - 1))
+
+
+def search_waypoints(det_along, accept, q0, lifts, sign, enough, max_waypoints=2, restarts=6, seed=0):
+    """Place 1 to ``max_waypoints`` intermediate waypoints by Nelder-Mead on the sampled margin.
+
+    ``det_along(q, dq, lam)`` evaluates ``det J`` on a segment; ``accept(W)`` returns a
+    verdict object for a candidate polyline or ``None``. Returns ``(verdict, m)`` or ``(None, 0)``.
+    (The Transpressor needs no search: :func:`transpressor.paths.find_path` constructs its paths.)
+    """
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    for m in range(1, max_waypoints + 1):
+        lam = np.linspace(0, 1, m + 2)[1:-1, None]
+        for lift in lifts:
+            straight = q0 + lam * (lift - q0)
+            for r in range(restarts):
+                x0 = (straight + (rng.normal(scale=0.5, size=straight.shape) if r else 0.0)).ravel()
+
+                def objective(x, lift=lift):
+                    margin = _margin_along(det_along, np.vstack([q0, x.reshape(m, 6), lift]), sign)
+                    if margin > enough:
+                        raise _Found(x)  # clearly positive: stop optimising, go check
+                    return -margin
+
+                try:
+                    sol = minimize(objective, x0, method="Nelder-Mead", options={"maxfev": 1500, "xatol": 1e-4, "fatol": 1e-6})
+                    x, margin = sol.x, -sol.fun
+                except _Found as found:
+                    x, margin = found.x, enough
+                if margin > 0:
+                    verdict = accept(np.vstack([q0, x.reshape(m, 6), lift]))
+                    if verdict is not None:
+                        return verdict, m
+    return None, 0
+
+
 def sign_preserving_path(models: PinocchioModels, q0: np.ndarray, q1: np.ndarray, keep: float = 0.05) -> np.ndarray | None:
     """Waypoints of a path along which ``sign(det J) det J`` stays above ``keep`` times the
     smaller end value, or ``None``.
@@ -101,7 +148,7 @@ def sign_preserving_path(models: PinocchioModels, q0: np.ndarray, q1: np.ndarray
                     return None
         return W
 
-    lifts = list(_lifts(q0, q1))
+    lifts = list(joint_lifts(q0, q1))
     for lift in lifts:
         if keeps_sign(np.stack([q0, lift])) is not None:
             return np.stack([q0, lift])
