@@ -24,7 +24,7 @@ def _family_cases(kind, n, seed):
 
 @pytest.mark.parametrize("kind", ["vertical", "zaxis"])
 def test_closed_form_equals_exact_solver_on_random_family_poses(kind):
-    nonzero = 0
+    nonzero, counts = 0, set()
     for r, T in _family_cases(kind, 200, 300):
         assert family_of(T) == kind
         qa, ra, names, inf = solve_analytic_pose(r.table, T)
@@ -33,7 +33,10 @@ def test_closed_form_equals_exact_solver_on_random_family_poses(kind):
         assert len(qa) == e.count and match(qa, e.q, 1e-9).all()
         assert (ra <= 1e-12).all() and len(names) == len(qa) == len(set(map(tuple, np.round(qa, 9))))
         nonzero += len(qa) > 0
+        counts.add(e.count)
     assert nonzero > 100
+    # Sect. 3.5 says 0/4/8/12/16 for both families; on the z1 axis 4 and 12 never occur (docs/aspects.md).
+    assert counts == ({0, 4, 8, 12, 16} if kind == "vertical" else {0, 8, 16}), counts
 
 
 def _assert_equals_oracle(kind, n, seed):

@@ -14,6 +14,18 @@ def test_paper_example_violates_the_papers_conditions_but_meets_the_corrected_on
     assert not rep.paper  # a2 = 3 < 2 d4 = 4
 
 
+def test_paper_example_fails_only_a2_greater_than_2_d4():
+    """Sect. 4 says the example 'slightly violates sin(theta5) < 0'; on the path it is <= -0.227."""
+    r = Transpressor(3, 2, 0.5)
+    th0, th1 = table1(r, default_height(r))
+    lam = np.linspace(0, 1, 100001)[:, None]
+    path = th0 + lam * (th1 - th0)
+    assert np.sin(path[:, 4]).max() < -0.227
+    beta = np.pi / 2 - np.array([th0[2], th1[2]])  # theta3 = pi/2 - beta
+    assert np.all((0 < beta) & (beta < np.pi / 2))  # acute
+    assert not r.a2 > 2 * r.d4
+
+
 def test_table1_rows_reach_the_pose_for_random_designs():
     for r in random_designs(30, 101):
         z = default_height(r)

@@ -4,7 +4,7 @@ from conftest import random_designs
 
 from transpressor import Transpressor
 from transpressor.cli import main
-from transpressor.counts import vertical_count, zaxis_borders, zaxis_count
+from transpressor.counts import vertical_count, zaxis_borders, zaxis_count, zaxis_subfamilies
 from transpressor.ik.analytic import solve_analytic_pose
 from transpressor.poses import paper_pose
 
@@ -27,7 +27,27 @@ def test_zaxis_count_law_matches_actual_solutions():
             law = zaxis_count(r, z)
             assert law == _n_analytic(r, T) == r.ik(T, method="exact").count, (r, z)
             seen.add(law)
-    assert seen <= {0, 4, 8, 12, 16} and 16 in seen
+    # Never 4 or 12: the sub-family borders coincide in pairs (docs/aspects.md), an erratum to
+    # Sect. 3.5's "0, 4, 8, 12 or 16 for both analytical approaches".
+    assert seen == {0, 8, 16}
+
+
+def test_zaxis_sub_families_are_valid_in_pairs():
+    """The parity behind 0/8/16: the Heron products of the four triangles satisfy
+    f_LR(no flip) f_LR(flipped) = f_BF(not flipped) f_BF(flipped) identically in h."""
+
+    def heron(a, b, c):
+        return ((a + b) ** 2 - c**2) * (c**2 - (a - b) ** 2)  # > 0 iff a strict triangle with sides a, |b|, |c|
+
+    rng = np.random.default_rng(74)
+    for r in [Transpressor(), *random_designs(20, 75)]:
+        a2, d4, a5 = r.a2, r.d4, r.a5
+        h = rng.uniform(-1.2, 1.2, 500) * r.reach
+        lr = heron(a2, d4, h + a5) * heron(a2, d4, h - a5)
+        bf = heron(a2, d4 + a5, h) * heron(a2, d4 - a5, h)
+        np.testing.assert_allclose(lr, bf, rtol=1e-9, atol=1e-9 * r.reach**8)
+        valid = np.array([[v == 1 for v in zaxis_subfamilies(r, z + r.d1).values()] for z in h])
+        assert np.all(valid.sum(axis=1) % 2 == 0)
 
 
 def test_vertical_count_law_matches_actual_solutions():
@@ -43,13 +63,13 @@ def test_vertical_count_law_matches_actual_solutions():
             law = vertical_count(r, rho, z)
             assert law == _n_analytic(r, T) == r.ik(T, method="exact").count, (r, rho, z)
             seen.add(law)
-    assert seen == {0, 4, 8, 12, 16}
+    assert seen == {0, 4, 8, 12, 16}  # the vertical family has every multiple of 4
 
 
-def test_paper_claim_only_multiples_of_four_off_the_borders():
+def test_zaxis_counts_on_the_default_robot():
     r = Transpressor()
     z = np.linspace(-6, 6, 2001)
-    assert {zaxis_count(r, v) for v in z} <= {0, 4, 8, 12, 16}
+    assert {zaxis_count(r, v) for v in z} == {0, 8, 16}
     assert zaxis_count(r, np.sqrt(5)) == 16
 
 
