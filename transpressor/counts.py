@@ -2,8 +2,14 @@
 
 Every sub-family of :mod:`transpressor.ik.analytic` contributes 4 IKS when its triangle
 (or circle intersection) inequality holds strictly, so the count is 4 times the number
-of valid sub-families: 0, 4, 8, 12 or 16. On a border (an equality) two solutions of a
-sub-family coincide, or a left/right pair coincides with a wrist-out/in solution.
+of valid sub-families. On a border (an equality) two solutions of a sub-family coincide,
+or a left/right pair coincides with a wrist-out/in solution.
+
+Vertical ``z_E`` (Sect. 3.3): 0, 4, 8, 12 or 16. On the ``z1`` axis (Sect. 3.4) only 0, 8
+or 16: the Heron products of the four triangles satisfy
+``f_LR(h + a5) f_LR(h - a5) = f_BF(d4 + a5) f_BF(d4 - a5)`` identically in ``h``, so an even
+number of them is negative and the sub-families' borders coincide in pairs
+(``docs/aspects.md``; an erratum to Sect. 3.5, which claims 0/4/8/12/16 for both families).
 """
 
 from __future__ import annotations
@@ -12,7 +18,7 @@ import numpy as np
 
 from .robot import Transpressor
 
-GENERIC_COUNTS = (0, 4, 8, 12, 16)  # the counts off the borders (4 per valid sub-family)
+GENERIC_COUNTS = (0, 4, 8, 12, 16)  # the counts off the borders (4 per valid sub-family; z1 axis: 0, 8, 16)
 # One colour per count, shared by every count plot (these, the maps, the design sweeps).
 COUNT_COLOURS = dict(zip(GENERIC_COUNTS, ("#f2f2f2", "#c6dbef", "#6baed6", "#2171b5", "#08306b")))
 

@@ -240,8 +240,9 @@ def _certified_polyline(robot: Transpressor, curve: FibreCurve) -> PathCertifica
 
     Starts from the route's corners and 8 equal pieces; a segment that :func:`certify_path`
     does not certify is split at its middle sample, until every segment is certified (then
-    the whole polyline is certified once more, for the returned certificate), a failing
-    segment joins neighbouring samples, or :data:`MAX_SEGMENTS` is reached (``None``).
+    the polyline is shortened by :func:`_shortcut` and certified once more, for the
+    returned certificate), a failing segment joins neighbouring samples, or
+    :data:`MAX_SEGMENTS` is reached (``None``).
     """
     Q, n = curve.q, len(curve.q)
     todo = sorted(set(np.linspace(0, n - 1, 9).astype(int)) | set(curve.corners.tolist()))
@@ -256,8 +257,22 @@ def _certified_polyline(robot: Transpressor, curve: FibreCurve) -> PathCertifica
             return None
         k = (i + j) // 2
         stack += [(k, j), (i, k)]
-    cert = certify_path(robot, Q[done])
+    cert = certify_path(robot, _shortcut(robot, Q[done]))
     return cert if cert.certified else None
+
+
+def _shortcut(robot: Transpressor, W: np.ndarray) -> np.ndarray:
+    """Greedy shortening of a polyline whose segments are all certified: from each kept
+    waypoint, jump to the farthest later one that a certified straight segment reaches."""
+    keep, i, m = [0], 0, len(W) - 1
+    while i < m:
+        j = next(
+            (j for j in range(m, i + 1, -1) if _worth_certifying(robot, W[i], W[j]) and certify_path(robot, W[[i, j]]).certified),
+            i + 1,
+        )
+        keep.append(j)
+        i = j
+    return W[keep]
 
 
 def _worth_certifying(robot: Transpressor, q0: np.ndarray, q1: np.ndarray) -> bool:
