@@ -16,7 +16,7 @@ from transpressor.fibration import (
 from transpressor.paths import _certified_polyline, find_path
 from transpressor.singularity import aspect_class
 
-# Designs of every kind the issue names: a5 < d4, a5 > d4, a5 = d4, a2 < d4, a2 > d4 + a5.
+# Designs of every kind the issue names (a5 < d4, a5 > d4, a5 = d4, a2 < d4, a2 > d4 + a5), and 5 random ones.
 DESIGNS = [
     Transpressor(),
     Transpressor(1.0, 2.0, 0.5),
@@ -24,7 +24,7 @@ DESIGNS = [
     Transpressor(1.5, 1.0, 1.0),
     Transpressor(0.7, 3.0, 0.2),
     Transpressor(4.0, 1.0, 2.5),
-    *random_designs(2, 601),
+    *random_designs(5, 601),
 ]
 
 # Returned not_found by the Nelder-Mead planner this one replaces (default robot).
@@ -83,8 +83,8 @@ def _check_pairs(designs, per_design, seed):
 
 
 def test_find_path_joins_every_same_class_pair():
-    """320 pairs on 8 designs (half random configurations, half IKS of random poses)."""
-    methods = _check_pairs(DESIGNS, 40, 610)
+    """330 pairs on 11 designs (half random configurations, half IKS of random poses)."""
+    methods = _check_pairs(DESIGNS, 30, 610)
     assert {"linear", "fibration"} <= methods
 
 
