@@ -3,30 +3,36 @@
 from __future__ import annotations
 
 import functools
-import json
 import math
 from pathlib import Path
 
 import click
 import numpy as np
 
+from .cli_checks import (
+    FINITE, IK_RATE, IMAGE_SUFFIXES, OneLineError, OneLineGroup, check_size, dumps, load_pose_file, output_dir,
+    output_file,
+)
 from .poses import paper_pose, pose_from_xyz_rpy
 from .robot import Transpressor
+from .validation import index_pair, pose_batch
 
 
 def robot_options(f):
     """``--a2 --d4 --a5 --d1`` (the paper's defaults), passed on as ``robot``."""
 
-    @click.option("--a2", type=float, default=3.0, show_default=True, help="Upper arm length a2 (> 0).")
-    @click.option("--d4", type=float, default=2.0, show_default=True, help="Forearm length d4 (> 0).")
-    @click.option("--a5", type=float, default=0.5, show_default=True, help="Wrist offset a5 (> 0).")
-    @click.option("--d1", type=float, default=0.0, show_default=True, help="Base height d1.")
+    @click.option("--a2", type=FINITE, default=3.0, show_default=True, help="Upper arm length a2 (> 0).")
+    @click.option("--d4", type=FINITE, default=2.0, show_default=True, help="Forearm length d4 (> 0).")
+    @click.option("--a5", type=FINITE, default=0.5, show_default=True, help="Wrist offset a5 (> 0).")
+    @click.option("--d1", type=FINITE, default=0.0, show_default=True, help="Base height d1.")
     @functools.wraps(f)
     def wrapper(a2, d4, a5, d1, **kw):
         try:
             robot = Transpressor(a2=a2, d4=d4, a5=a5, d1=d1)
         except ValueError as exc:
-            raise click.BadParameter(str(exc)) from exc
+            # Transpressor's messages start with the parameter at fault (a2 = ... is too large).
+            name = str(exc).split()[0]
+            raise click.BadParameter(str(exc), param_hint=f"--{name}" if name in ("a2", "d4", "a5", "d1") else None) from exc
         return f(robot=robot, **kw)
 
     return wrapper
@@ -35,9 +41,9 @@ def robot_options(f):
 def pose_options(f):
     """The ways to give target poses; passed on as ``poses`` (``(N, 4, 4)``)."""
 
-    @click.option("--xyz", type=float, nargs=3, default=None, help="Target position X Y Z.")
-    @click.option("--rpy", type=float, nargs=3, default=None, help="Roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
-    @click.option("--matrix", type=float, nargs=16, default=None, help="16 numbers, the 4x4 pose row by row.")
+    @click.option("--xyz", type=FINITE, nargs=3, default=None, help="Target position X Y Z.")
+    @click.option("--rpy", type=FINITE, nargs=3, default=None, help="Roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
+    @click.option("--matrix", type=FINITE, nargs=16, default=None, help="16 numbers, the 4x4 pose row by row.")
     @click.option(
         "--file",
         "pose_file",
@@ -48,9 +54,9 @@ def pose_options(f):
     @click.option(
         "--paper-pose",
         "paper_pez",
-        type=float,
+        type=FINITE,
         default=None,
-        help="The pose of paper Eq. (endeffectorpose) with this p_Ez (the default when no pose is given: sqrt(5)).",
+        help="The paper's pose (Eq. 1: p_E on the z1 axis, z_E = x1) at height p_Ez (the default when no pose is given: sqrt(5)).",
     )
     @functools.wraps(f)
     def wrapper(xyz, rpy, matrix, pose_file, paper_pez, **kw):
@@ -60,17 +66,17 @@ def pose_options(f):
         if rpy is not None and xyz is None:
             raise click.UsageError("--rpy goes with --xyz")
         if xyz is not None:
-            poses = pose_from_xyz_rpy(xyz, rpy or (0.0, 0.0, 0.0))[None]
+            raw, name = pose_from_xyz_rpy(xyz, rpy or (0.0, 0.0, 0.0)), "--xyz/--rpy"
         elif matrix is not None:
-            poses = np.array(matrix, dtype=float).reshape(1, 4, 4)
+            raw, name = np.array(matrix, dtype=float).reshape(4, 4), "--matrix"
         elif pose_file is not None:
-            if pose_file.suffix == ".npy":
-                arr = np.load(pose_file)
-            else:
-                arr = np.loadtxt(pose_file, ndmin=2)
-            poses = np.asarray(arr, dtype=float).reshape(-1, 4, 4)
+            raw, name = load_pose_file(pose_file, "--file"), f"--file {pose_file}: pose"
         else:
-            poses = paper_pose(math.sqrt(5.0) if paper_pez is None else paper_pez)[None]
+            raw, name = paper_pose(math.sqrt(5.0) if paper_pez is None else paper_pez), "--paper-pose"
+        try:
+            poses = pose_batch(raw, name)[0]
+        except ValueError as exc:
+            raise OneLineError(str(exc), exit_code=2) from exc
         return f(poses=poses, **kw)
 
     return wrapper
@@ -124,11 +130,34 @@ def _serve_until_interrupted(url: str) -> None:
         pass
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def checked_first(check):
+    """Run ``check(yes=..., **params)`` before the command (and its engine) starts; consumes ``--yes``."""
+
+    def deco(f):
+        @functools.wraps(f)
+        def wrapper(**kw):
+            check(yes=kw.pop("yes", False), **kw)
+            return f(**kw)
+
+        return wrapper
+
+    return deco
+
+
+def yes_option(f):
+    return click.option("--yes", is_flag=True, help="Run even when the estimated time or memory is large.")(f)
+
+
+@click.group(cls=OneLineGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="transpressor")
-def main() -> None:
+@click.option("--debug", is_flag=True, help="Show Python tracebacks instead of one-line errors (or set TRANSPRESSOR_DEBUG=1).")
+def main(debug: bool) -> None:
     """Kinematics of the cuspidal 6R Transpressor robot (Feess & Weiss): all IK solutions,
-    singularities and the URDF model. Angles are DH angles in radians."""
+    singularities and the URDF model. Angles are DH angles in radians.
+
+    Every error is one line, "Error: ...", naming the option or file at fault; large jobs
+    are refused with their estimated time and memory unless --yes is given.
+    """
 
 
 @main.command()
@@ -140,13 +169,18 @@ def info(robot: Transpressor) -> None:
     click.echo("DH table (T_{i+1} = T_i Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)):")
     click.echo(robot.describe())
     click.echo("FK of the home pose q = 0:")
-    click.echo(np.array2string(robot.fk(q0), precision=6, suppress_small=True))
-    click.echo(f"det J(q=0) = {float(robot.det_jacobian(q0)):.6g}  (Pinocchio: {np.linalg.det(robot.jacobian(q0)):.6g})")
+    # Rounded, and + 0.0 turns -0.0 into 0.0: rounding noise such as -6e-17 would print as "-0.".
+    click.echo(np.array2string(np.round(robot.fk(q0), 12) + 0.0, precision=6, suppress_small=True))
+    det, det_pin = (float(np.round(x, 12)) + 0.0 for x in (robot.det_jacobian(q0), np.linalg.det(robot.jacobian(q0))))
+    click.echo(f"det J(q=0) = {det:.6g}  (Pinocchio: {det_pin:.6g})")
 
 
 @main.command()
 @robot_options
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write here (default: stdout).")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(),
+    help="Write here (default: stdout).",
+)
 def urdf(robot: Transpressor, output: Path | None) -> None:
     """Generate the URDF of the robot."""
     text = robot.urdf()
@@ -168,17 +202,18 @@ def urdf(robot: Transpressor, output: Path | None) -> None:
     show_default=True,
     help="auto: closed form for the paper's pose families, exact root finding otherwise.",
 )
-@click.option("--n", "n_samples", type=int, default=50, show_default=True, help="Circle samples for --method sampling.")
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")
-def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_json: bool) -> None:
+@click.option("--n", "n_samples", type=click.IntRange(min=3), default=50, show_default=True, help="Circle samples for --method sampling (>= 3).")
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table (NaN / infinity as null).")
+@yes_option
+def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_json: bool, yes: bool) -> None:
     """All inverse-kinematics solutions of the target pose(s)."""
-    try:
-        results = robot.ik_batch(poses, method=method, n=n_samples)
-    except ValueError as exc:
-        raise click.ClickException(str(exc)) from exc
+    # Sampling: per pose n samples on 4 branches (the README's 5,280 poses/s at n = 50).
+    per_pose = n_samples / 50 / 5280 if method == "sampling" else 1 / IK_RATE
+    check_size(f"ik of {len(poses)} pose(s)", len(poses) * per_pose, len(poses) * 4000 + 9.0 * n_samples, yes, "--n or the poses")
+    results = robot.ik_batch(poses, method=method, n=n_samples)  # errors: one line, from the root group
     if as_json:
         data = [r.to_dict() for r in results]
-        click.echo(json.dumps(data[0] if len(data) == 1 else data, indent=2))
+        click.echo(dumps(data[0] if len(data) == 1 else data, indent=2))
         return
     for k, res in enumerate(results):
         if len(results) > 1:
@@ -190,20 +225,29 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 @robot_options
 @pose_options
 @click.option("--layout", type=click.Choice(["overlay", "grid"]), default="overlay", show_default=True)
-@click.option("--path", "path_ij", type=int, nargs=2, default=None, help="Animate the certified path between solutions I J.")
-@click.option("--html", "html", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write a self-contained offline HTML.")
+@click.option("--path", "path_ij", type=click.IntRange(min=0), nargs=2, default=None, help="Animate the certified path between solutions I J.")
+@click.option("--index", "pose_index", type=click.IntRange(min=0), default=0, show_default=True, help="Which pose of a --file with several.")
+@click.option(
+    "--html", "html", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    callback=output_file((".html", ".htm")), help="Write a self-contained offline HTML.",
+)
 @click.option("--no-server", is_flag=True, help="Do not keep serving: write --html and exit.")
-def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool) -> None:
+def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, pose_index: int, html: Path | None, no_server: bool) -> None:
     """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
-    from .poses import as_pose_batch
     from .viz import show_solutions
 
-    try:
-        T = as_pose_batch(poses[0])[0][0]
-    except ValueError as exc:
-        raise click.ClickException(str(exc)) from exc
     if no_server and html is None:
         raise click.UsageError("--no-server needs --html FILE")
+    if pose_index >= len(poses):
+        raise click.BadParameter(f"{pose_index} is out of range: there are {len(poses)} pose(s), 0..{len(poses) - 1}", param_hint="--index")
+    T = poses[pose_index]
+    if len(poses) > 1:
+        click.echo(f"showing pose {pose_index} of {len(poses)} (0..{len(poses) - 1}; --index K shows another)")
+    if path_ij:  # checked before a meshcat server starts
+        try:
+            index_pair(path_ij, robot.ik(T).count, "--path")
+        except ValueError as exc:
+            raise OneLineError(str(exc), exit_code=2) from exc
     try:
         v = show_solutions(robot, T, layout=layout, path=tuple(path_ij) if path_ij else None)
     except ValueError as exc:
@@ -220,14 +264,23 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
         _serve_until_interrupted(v.viewer.url())
 
 
-@main.command()
+@main.command(short_help="Plot the count laws of a closed-form family (paper Sect. 3.3-3.4).")
 @robot_options
 @click.option("--family", type=click.Choice(["zaxis", "vertical"]), required=True, help="Which closed-form family.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("counts.png"), show_default=True)
-@click.option("--resolution", type=int, default=400, show_default=True, help="Grid size of the plot.")
-def counts(robot: Transpressor, family: str, output: Path, resolution: int) -> None:
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("counts.png"), show_default=True,
+    callback=output_file(IMAGE_SUFFIXES), help="Plot (.png, .svg or .pdf).",
+)
+@click.option("--resolution", type=click.IntRange(min=2), default=400, show_default=True, help="Grid size of the plot.")
+@yes_option
+def counts(robot: Transpressor, family: str, output: Path, resolution: int, yes: bool) -> None:
     """Plot the count laws of a closed-form family (paper Sect. 3.3-3.4)."""
     from .counts import plot_counts, zaxis_borders
+
+    # Closed-form counts, measured 1.3 us (z1 axis) and 4.7 us (vertical) each; the vertical
+    # grid is a Python list of lists (about 40 bytes per entry) before it becomes an array.
+    cells = 20 * resolution if family == "zaxis" else 2 * resolution * resolution
+    check_size(f"counts --resolution {resolution}", cells * (1.3e-6 if family == "zaxis" else 4.7e-6), cells * 60.0, yes, "--resolution")
 
     output.parent.mkdir(parents=True, exist_ok=True)
     plot_counts(robot, family, output, resolution)
@@ -242,25 +295,45 @@ def _map_orientation(rpy, family) -> tuple[np.ndarray, str]:
     if family == "vertical":
         return np.eye(3), "vertical z_E (Sect. 3.3 family)"
     if family == "horizontal":
-        # Eq. (endeffectorpose)'s orientation: x_E = -z1, z_E = x1 (Sect. 3.4 on the z1 axis).
-        return paper_pose()[:3, :3], "orientation of Eq. (endeffectorpose): z_E = x1, x_E = -z1"
+        # The orientation of the paper's pose (Eq. 1): x_E = -z1, z_E = x1 (Sect. 3.4 on the z1 axis).
+        return paper_pose()[:3, :3], "orientation of the paper's pose (Eq. 1): z_E = x1, x_E = -z1"
     rpy = rpy if rpy is not None else (0.3, 0.5, 0.7)
     return pose_from_xyz_rpy((0, 0, 0), rpy)[:3, :3], f"fixed orientation rpy = ({rpy[0]:g}, {rpy[1]:g}, {rpy[2]:g})"
+
+
+def _check_map(robot, at_xyz, rpy, family, extent, resolution, workers, yes, **_) -> None:
+    if at_xyz is not None and (rpy is not None or family is not None or extent is not None):
+        raise click.UsageError("--at (an orientation slice) takes no --rpy, --family or --extent")
+    if family is not None and rpy is not None:
+        raise click.UsageError("give --rpy or --family, not both")
+    if extent is not None and not (extent[0] < extent[1] and extent[2] < extent[3]):
+        raise click.BadParameter(f"need U_LO < U_HI and V_LO < V_HI, got {' '.join(f'{x:g}' for x in extent)}", param_hint="--extent")
+    n_u, n_v = (2 * resolution + 1, resolution) if at_xyz is not None else (resolution, resolution)
+    # Per pose: its count and flag, their concatenation, the RGB float image and the plot's
+    # copies, and for vertical z_E the closed-form law over all poses (about 200 bytes); plus
+    # one chunk (>= 4096 poses) of solver output (~2.1 kB per pose) per worker.
+    nbytes = 200.0 * n_u * n_v + 2100.0 * max(4096, n_u) * (workers or 1)
+    check_size(f"map of {n_u}x{n_v} = {n_u * n_v:,} poses", n_u * n_v / IK_RATE, nbytes, yes, "--resolution")
 
 
 @main.command("map")
 @robot_options
 @click.option("--plane", type=click.Choice(["xz", "yz", "xy"]), default="xz", show_default=True, help="Workspace slice plane.")
-@click.option("--offset", type=float, default=0.0, show_default=True, help="Position of the plane along its normal axis.")
-@click.option("--rpy", type=float, nargs=3, default=None, help="Fixed orientation (rad), R = Rz(y) Ry(p) Rx(r) [default 0.3 0.5 0.7].")
+@click.option("--offset", type=FINITE, default=0.0, show_default=True, help="Position of the plane along its normal axis.")
+@click.option("--rpy", type=FINITE, nargs=3, default=None, help="Fixed orientation (rad), R = Rz(y) Ry(p) Rx(r) [default 0.3 0.5 0.7].")
 @click.option(
     "--family", type=click.Choice(["vertical", "horizontal"]), default=None,
-    help="Fixed orientation of a paper family: vertical z_E (Sect. 3.3) or Eq. (endeffectorpose)'s (Sect. 3.4).",
+    help="Fixed orientation of a paper family: vertical z_E (Sect. 3.3) or that of the paper's pose, Eq. 1 (Sect. 3.4).",
 )
-@click.option("--at", "at_xyz", type=float, nargs=3, default=None, help="Orientation slice instead: fixed position X Y Z, z_E over the sphere.")
+@click.option("--at", "at_xyz", type=FINITE, nargs=3, default=None, help="Orientation slice instead: fixed position X Y Z, z_E over the sphere.")
 @click.option("--resolution", type=click.IntRange(min=2), default=400, show_default=True, help="Grid points per side (orientation: polar rows; azimuth gets twice as many).")
-@click.option("--extent", type=float, nargs=4, default=None, help="Workspace window U_LO U_HI V_LO V_HI [default: the reach].")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/map.png"), show_default=True, help="PNG; the counts go next to it as .npz.")
+@click.option("--extent", type=FINITE, nargs=4, default=None, help="Workspace window U_LO U_HI V_LO V_HI [default: the reach].")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/map.png"), show_default=True,
+    callback=output_file(IMAGE_SUFFIXES, siblings=(".npz",)), help="Plot (.png, .svg or .pdf); the counts go next to it as .npz.",
+)
+@yes_option
+@checked_first(_check_map)
 @engine_options
 def count_map_cmd(robot: Transpressor, plane, offset, rpy, family, at_xyz, resolution, extent, output: Path, engine, store) -> None:
     """Map the number of IKS over a workspace slice or over z_E directions (exact solver, on Dask)."""
@@ -283,13 +356,34 @@ def count_map_cmd(robot: Transpressor, plane, offset, rpy, family, at_xyz, resol
     click.echo(f"wrote {output} and {npz}")
 
 
+def _check_sweep(grid_n, a2_range, a5_range, poses, workers, yes, **_) -> None:
+    from .robot import MAX_REACH
+
+    for opt, (lo, hi) in (("--a2-range", a2_range), ("--a5-range", a5_range)):
+        if not 0 < lo <= hi:
+            raise click.BadParameter(f"need 0 < FROM <= TO, got {lo:g} {hi:g}", param_hint=opt)
+    if a2_range[1] + 1.0 + a5_range[1] > MAX_REACH:  # d4 = 1
+        raise click.BadParameter(f"designs up to a2/d4 = {a2_range[1]:g}, a5/d4 = {a5_range[1]:g} exceed the reach bound {MAX_REACH:g}", param_hint="--a2-range/--a5-range")
+    designs = grid_n * grid_n
+    # Per design: poses solves plus one path certification (~0.2 ms). Memory per worker: the
+    # pose sample, its scaled copy and the solver's (poses, 32, 6) output, ~2.3 kB per pose.
+    seconds = designs * (poses / IK_RATE + 2e-4)
+    nbytes = 2300.0 * poses * (workers or 1) + 100.0 * designs
+    check_size(f"sweep of {designs:,} designs x {poses:,} poses = {designs * poses:,} IK solves", seconds, nbytes, yes, "--grid or --poses")
+
+
 @main.command()
 @click.option("--grid", "grid_n", type=click.IntRange(min=1), default=20, show_default=True, help="Designs per axis.")
-@click.option("--a2-range", type=float, nargs=2, default=(1.05, 4.0), show_default=True, help="a2/d4 from, to.")
-@click.option("--a5-range", type=float, nargs=2, default=(0.02, 1.5), show_default=True, help="a5/d4 from, to.")
+@click.option("--a2-range", type=FINITE, nargs=2, default=(1.05, 4.0), show_default=True, help="a2/d4 from, to.")
+@click.option("--a5-range", type=FINITE, nargs=2, default=(0.02, 1.5), show_default=True, help="a5/d4 from, to.")
 @click.option("--poses", type=click.IntRange(min=1), default=2000, show_default=True, help="Sample poses per design (the same unit-scale sample for all).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/sweep.png"), show_default=True, help="PNG of the heat maps; data next to it as .npz.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("out/sweep.png"), show_default=True,
+    callback=output_file(IMAGE_SUFFIXES, siblings=(".npz",)), help="Heat maps (.png, .svg or .pdf); data next to it as .npz.",
+)
+@yes_option
+@checked_first(_check_sweep)
 @engine_options
 def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) -> None:
     """Sweep designs (a2/d4, a5/d4) with d4 = 1: largest IKS count, share of 16, Sect. 4 path certified."""
@@ -309,18 +403,18 @@ def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) 
     click.echo(f"wrote {output} and {npz}")
 
 
-@main.command()
+@main.command(short_help="Paper Sect. 4: the 16 IKS in aspect classes, certified changes of solution.")
 @robot_options
-@click.option("--p-ez", type=float, default=math.sqrt(5.0), show_default="sqrt(5)", help="Height of the paper's pose.")
+@click.option("--p-ez", type=FINITE, default=math.sqrt(5.0), show_default="sqrt(5)", help="Height of the paper's pose.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of det J and factors along the paths.")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES), help="PNG of det J and factors along the paths.")
 def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> None:
     """Paper Sect. 4: classes of the 16 IKS and certified changes of solution for all pairs."""
     from .cusp import cusp_report, format_report, plot_paths
 
     rep = cusp_report(robot, p_ez, progress=not as_json)
     if as_json:
-        click.echo(json.dumps(rep, indent=1))
+        click.echo(dumps(rep, indent=1))
     else:
         click.echo(format_report(rep))
     if plot is not None:
@@ -329,13 +423,20 @@ def cusp(robot: Transpressor, p_ez: float, as_json: bool, plot: Path | None) -> 
         click.echo(f"wrote {plot}", err=True)
 
 
-@main.command()
+@main.command(short_help="Sect. 4 proof conditions (the paper's and corrected) vs the certified linear path.")
 @robot_options
-@click.option("--grid", "grid_n", type=int, default=40, show_default=True, help="Grid size over (a2/d4, a5/d4).")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of the three regions.")
-def conditions(robot: Transpressor, grid_n: int, plot: Path | None) -> None:
+@click.option("--grid", "grid_n", type=click.IntRange(min=2), default=40, show_default=True, help="Grid size over (a2/d4, a5/d4).")
+@click.option(
+    "--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES),
+    help="Plot of the three regions (.png, .svg or .pdf).",
+)
+@yes_option
+def conditions(robot: Transpressor, grid_n: int, plot: Path | None, yes: bool) -> None:
     """Sect. 4 proof conditions (paper's and corrected) vs the certified linear path."""
     from .conditions import check, grid, plot_grid
+
+    # One path certification per design, measured about 0.2 ms.
+    check_size(f"conditions on {grid_n}x{grid_n} designs", grid_n * grid_n * 2e-4, grid_n * grid_n * 100.0, yes, "--grid")
 
     rep = check(robot)
     click.echo(
@@ -355,12 +456,16 @@ def conditions(robot: Transpressor, grid_n: int, plot: Path | None) -> None:
 
 
 @main.command("compare-ur5")
-@click.option("--poses", "n_poses", type=int, default=3, show_default=True, help="Random reachable UR5 poses.")
-@click.option("--starts", type=int, default=400, show_default=True, help="Multi-start Newton starts per UR5 pose.")
-def compare_ur5(n_poses: int, starts: int) -> None:
+@click.option("--poses", "n_poses", type=click.IntRange(min=1), default=3, show_default=True, help="Random reachable UR5 poses.")
+@click.option("--starts", type=click.IntRange(min=1), default=400, show_default=True, help="Multi-start Newton starts per UR5 pose.")
+@yes_option
+def compare_ur5(n_poses: int, starts: int, yes: bool) -> None:
     """Side by side: the Transpressor's certified changes of solution vs the (non-cuspidal) UR5."""
     from .cusp import cusp_report
     from .ur5 import compare, ur5_test_poses
+
+    # One Newton run of up to 80 steps per start, measured about 1 ms (the path searches come on top).
+    check_size(f"compare-ur5 with {n_poses} x {starts} Newton starts", n_poses * starts * 1e-3, 1e6 + n_poses * starts * 100.0, yes, "--poses or --starts")
 
     rep = cusp_report(Transpressor())
     sols = rep["solutions"]
@@ -376,7 +481,7 @@ def compare_ur5(n_poses: int, starts: int) -> None:
 
 @main.command()
 @robot_options
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True)
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("out"), show_default=True, callback=output_dir)
 @click.option("--serve", is_flag=True, help="Also serve the viewer live until Ctrl-C.")
 def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
     """The main job on the given robot (default: the paper's a2=3, d4=2, a5=1/2)."""
@@ -387,7 +492,7 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
     path.write_text(robot.urdf())
     click.echo(f"URDF written to {path}")
     T = paper_pose()
-    click.echo("\nPaper pose, Eq. (endeffectorpose) with p_Ez = sqrt(5):")
+    click.echo("\nThe paper's pose (Eq. 1) with p_Ez = sqrt(5):")
     click.echo(np.array2string(T, precision=6, suppress_small=True))
     click.echo(robot.ik(T).table())
     from .cusp import cusp_report, format_report

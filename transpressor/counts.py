@@ -104,7 +104,7 @@ def plot_counts(robot: Transpressor, family: str, path, resolution: int = 400) -
         ax.set_ylabel("number of IKS")
         ax.set_yticks([0, 4, 8, 12, 16])
         ax.legend(loc="upper right", fontsize=8)
-        ax.set_title(f"poses on the z1 axis, Eq. (endeffectorpose); a2={robot.a2:g}, d4={robot.d4:g}, a5={robot.a5:g}")
+        ax.set_title(f"poses on the z1 axis, the paper's pose (Eq. 1); a2={robot.a2:g}, d4={robot.d4:g}, a5={robot.a5:g}")
     elif family == "vertical":
         rho = np.linspace(1e-3, reach, resolution)
         z = np.linspace(robot.d1 - reach, robot.d1 + reach, 2 * resolution)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 from ._jit import njit
+from .validation import joint_batch
 
 ALPHA = np.array([np.pi / 2, 0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, 0.0])
 
@@ -93,19 +94,9 @@ def _jacobian_batch(qs, table):
 
 
 def as_joint_batch(q, name: str = "q") -> tuple[np.ndarray, bool]:
-    """Validate joint input: ``(6,)`` or ``(N, 6)`` finite reals.
-
-    Returns the ``(N, 6)`` float array and whether the input was a single vector.
-    """
-    arr = np.asarray(q, dtype=float)
-    single = arr.ndim == 1
-    if single:
-        arr = arr[None, :]
-    if arr.ndim != 2 or arr.shape[1] != 6:
-        raise ValueError(f"{name} must have shape (6,) or (N, 6), got {np.shape(q)}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or infinite values")
-    return np.ascontiguousarray(arr), single
+    """Validated joint input (``(6,)`` or ``(N, 6)`` finite radians) as ``(N, 6)`` float64,
+    and whether it was one vector: :func:`transpressor.validation.joint_batch`."""
+    return joint_batch(q, name)
 
 
 def frames(q, table: np.ndarray) -> np.ndarray:

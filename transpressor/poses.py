@@ -1,74 +1,17 @@
-"""Pose construction and validation (4x4 homogeneous matrices, base frame ``T_1``)."""
+"""Pose construction (4x4 homogeneous matrices, base frame ``T_1``); validation lives in :mod:`.validation`."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ._jit import njit
-
-ORTHO_TOL = 1e-9
-
-
-@njit(cache=True)
-def _check_and_project(Ts, tol):
-    """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place."""
-    n = Ts.shape[0]
-    code = np.zeros(n, dtype=np.int64)
-    err = np.zeros(n)
-    for k in range(n):
-        T = Ts[k]
-        if not np.all(np.isfinite(T)):
-            code[k] = 1
-            continue
-        if abs(T[3, 0]) > tol or abs(T[3, 1]) > tol or abs(T[3, 2]) > tol or abs(T[3, 3] - 1.0) > tol:
-            code[k] = 2
-            continue
-        R = T[:3, :3].copy()
-        e = 0.0
-        for i in range(3):
-            for j in range(3):
-                d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
-                e += d * d
-        err[k] = np.sqrt(e)
-        if err[k] > tol or np.linalg.det(R) < 0:
-            code[k] = 3
-            continue
-        # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error.
-        for _ in range(3):
-            R = 1.5 * R - 0.5 * (R @ R.T @ R)
-        T[:3, :3] = R
-        T[3, :3] = 0.0
-        T[3, 3] = 1.0
-    return code, err
+from .validation import ORTHO_TOL, pose_batch  # noqa: F401  (ORTHO_TOL re-exported)
 
 
 def as_pose_batch(T, name: str = "T") -> tuple[np.ndarray, bool]:
-    """Validate poses: ``(4, 4)`` or ``(N, 4, 4)``, finite, last row ``(0, 0, 0, 1)``,
-    rotation part orthonormal with ``det = +1`` within :data:`ORTHO_TOL`.
-
-    Returns a copy as ``(N, 4, 4)`` with the rotations projected exactly onto SO(3)
-    (the solver then meets its residual bound against the projected pose), and
-    whether the input was a single pose.
-    """
-    arr = np.array(T, dtype=float)
-    single = arr.ndim == 2
-    if single:
-        arr = arr[None]
-    if arr.ndim != 3 or arr.shape[1:] != (4, 4):
-        raise ValueError(f"{name} must have shape (4, 4) or (N, 4, 4), got {np.shape(T)}")
-    arr = np.ascontiguousarray(arr)
-    code, err = _check_and_project(arr, ORTHO_TOL)
-    bad = np.flatnonzero(code)
-    if bad.size:
-        k = int(bad[0])
-        msg = {
-            1: "contains NaN or infinite values",
-            2: "is not homogeneous: its last row must be (0, 0, 0, 1)",
-            3: f"has a rotation part that is not a rotation matrix (|R^T R - I| = {err[k]:.2e}, det must be +1)",
-        }[int(code[k])]
-        raise ValueError(f"{name}[{k}] {msg}")
-    return arr, single
+    """Validated poses as ``(N, 4, 4)`` float64 with rotations projected onto SO(3), and
+    whether the input was one pose: :func:`transpressor.validation.pose_batch`."""
+    return pose_batch(T, name)
 
 
 def pose_from_xyz_rpy(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
@@ -80,7 +23,7 @@ def pose_from_xyz_rpy(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
 
 
 def paper_pose(p_ez: float = float(np.sqrt(5.0)), rot_z: float = 0.0) -> np.ndarray:
-    """The pose of paper Eq. (endeffectorpose): ``p_E = (0, 0, p_Ez)``, ``x_E = -z``, ``z_E = x``,
+    """The paper's pose (Eq. 1, Sect. 3.4): ``p_E = (0, 0, p_Ez)``, ``x_E = -z``, ``z_E = x``,
     optionally rotated about ``z1`` by ``rot_z``. With ``p_Ez = sqrt(5)`` (the default) and the
     default robot, ``Delta(d4, p_Ez, a2)`` has a right angle at ``p_E`` (Sect. 4).
     """

@@ -12,6 +12,15 @@ from . import determinant, dh
 from .ik import IKResult, ik_batch
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
 from .urdf import generate_urdf
+from .validation import pose, pose_batch, real_array
+
+# The solvers' tolerances are absolute (pose residual <= 1e-12, RESIDUAL_TOL), made for arms
+# of size O(1). Measured on 300 random poses with all lengths scaled by s: complete for
+# s in [1e-4, 300] (reach 5.5e-4 .. 1650), 87% complete at s = 1000, lost solutions or
+# spurious ones beyond. Designs outside the bounds are refused instead of answered wrongly;
+# they also keep every power of a length the solver forms (up to the 10th) finite.
+MIN_REACH = 1e-3
+MAX_REACH = 1e3
 
 
 def _check_length(name: str, value, positive: bool) -> float:
@@ -38,8 +47,14 @@ class Transpressor:
     d1 : float
         Base height (the paper uses ``d1 = 0`` for computations).
 
-    Joint vectors are DH angles in radians; poses are 4x4 homogeneous matrices of
-    ``T_E = T_7`` in the base frame ``T_1``.
+    The lengths must satisfy ``MIN_REACH <= a2 + d4 + a5 + |d1| <= MAX_REACH`` (``1e-3`` to
+    ``1e3``): the solvers' tolerances are absolute, so pick the length unit that makes the arm
+    of size O(1) (metres for an industrial arm).
+
+    Joint vectors are DH angles in radians, ``(6,)`` or ``(N, 6)``; poses are 4x4 homogeneous
+    matrices of ``T_E = T_7`` in the base frame ``T_1``. Every method validates its input with
+    :mod:`transpressor.validation` (``ValueError`` naming the argument and its shape; integer
+    arrays converted, bool/complex/masked refused; float32 poses tested at float32 precision).
     """
 
     a2: float = 3.0
@@ -51,6 +66,15 @@ class Transpressor:
     def __post_init__(self) -> None:
         for name, positive in (("a2", True), ("d4", True), ("a5", True), ("d1", False)):
             object.__setattr__(self, name, _check_length(name, getattr(self, name), positive))
+        size = {"a2": self.a2, "d4": self.d4, "a5": self.a5, "d1": abs(self.d1)}
+        total = sum(size.values())
+        if not MIN_REACH <= total <= MAX_REACH:
+            big = max(size, key=size.get)
+            which = f"{big} = {getattr(self, big):g} is too large" if total > MAX_REACH else "the lengths are too small"
+            raise ValueError(
+                f"{which}: a2 + d4 + a5 + |d1| = {total:g} must lie in [{MIN_REACH:g}, {MAX_REACH:g}] "
+                "(the solver's tolerances are absolute: pick a length unit that makes the arm of size O(1))"
+            )
         table = dh.dh_table(self.a2, self.d4, self.a5, self.d1)
         table.flags.writeable = False
         object.__setattr__(self, "table", table)
@@ -103,16 +127,22 @@ class Transpressor:
         form when the pose is in a family and ``"exact"`` otherwise; ``"sampling"`` is the
         paper's baseline with ``n`` circle samples. Unreachable poses give 0 solutions;
         bad input raises ``ValueError``.
+
+        The solutions meet the residual bound against ``T`` with its rotation projected onto
+        SO(3) in float64 (``IKResult.pose``). A float32 ``T`` is accepted at float32
+        precision, so the FK of the solutions matches the float32 numbers only to about
+        ``1e-6``, as closely as those numbers describe a pose at all.
         """
-        if np.shape(T) != (4, 4):
-            raise ValueError(f"T must have shape (4, 4), got {np.shape(T)}; use ik_batch for (N, 4, 4)")
-        return ik_batch(self.table, np.asarray(T)[None], method, n)[0]
+        if real_array(T, "T").shape != (4, 4):
+            raise ValueError(f"T must have shape (4, 4), got {real_array(T, 'T').shape}; use ik_batch for (N, 4, 4)")
+        return ik_batch(self.table, pose(T, "T")[None], method, n)[0]
 
     def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "list[IKResult]":
-        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call."""
-        if np.ndim(Ts) != 3:
-            raise ValueError(f"Ts must have shape (N, 4, 4), got {np.shape(Ts)}")
-        return ik_batch(self.table, Ts, method, n)
+        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call
+        (validation and precision as in :meth:`ik`)."""
+        if real_array(Ts, "Ts").shape == (4, 4):
+            raise ValueError("Ts must have shape (N, 4, 4), got (4, 4); use ik for one pose")
+        return ik_batch(self.table, pose_batch(Ts, "Ts", allow_single=False)[0], method, n)
 
     # ----------------------------------------------------------------- models
     def urdf(self) -> str:

@@ -25,6 +25,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from .paths import find_path, sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
+from .validation import index_pair, pose
 
 
 def solution_colours(class_ids: np.ndarray) -> list[tuple[float, float, float]]:
@@ -102,10 +103,17 @@ def show_solutions(
         the target frame drawn at each copy).
     viewer : a ``meshcat.Visualizer`` to draw into (default: start a new local server).
     path : ``(I, J)`` solution indices to animate (meshcat ``Animation``) with the tool's trace.
+
+    ``T`` and ``path`` are validated (:mod:`transpressor.validation`) before any viewer starts:
+    ``ValueError`` for a bad pose, or for ``path`` indices that are equal or out of range of
+    the pose's solutions.
     """
     if layout not in ("overlay", "grid"):
         raise ValueError(f"layout must be 'overlay' or 'grid', got {layout!r}")
+    T = pose(T, "T")
     res = robot.ik(T)
+    if path is not None:
+        path = index_pair(path, res.count, "path")
     vis = viewer if viewer is not None else meshcat.Visualizer()
     vis.delete()
     messages = [f"{res.count} solutions" + (" (a continuous family: none drawn)" if res.infinite else "")]

@@ -1,0 +1,244 @@
+"""CLI misuse: every error is one line ``Error: ...`` naming the option or file, exit != 0, no traceback.
+
+Decision (see transpressor/cli_checks.py): click's own usage errors are reformatted to the same
+single line (their message, then ``(see '... --help')``), so every case here is checked the
+same way.
+"""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from transpressor.cli import _check_map, _check_sweep, main
+from transpressor.cli_checks import check_size, dumps
+from transpressor.poses import paper_pose
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("misuse")
+    (d / "garbage.txt").write_text("garbage here\n")
+    (d / "empty.txt").write_text("")
+    (d / "short.txt").write_text("1 2 3\n")
+    (d / "ragged.txt").write_text(" ".join(["0"] * 16) + "\n" + " ".join(["0"] * 15) + "\n")
+    (d / "notrot.txt").write_text(" ".join(["1"] * 12 + ["0", "0", "0", "1"]) + "\n")
+    np.save(d / "bad.npy", np.zeros((3, 3)))
+    np.save(d / "empty.npy", np.zeros((0, 4, 4)))
+    np.save(d / "obj.npy", np.array([1, "x"], dtype=object), allow_pickle=True)
+    (d / "fake.npy").write_text("not a numpy file")
+    np.save(d / "three.npy", np.stack([paper_pose(), paper_pose(2.0), paper_pose(2.5)]))
+    (d / "afile").write_text("x")
+    (d / "adir").mkdir()
+    return d
+
+
+NOT_ROTATION = ["1"] * 12 + ["0", "0", "0", "1"]
+
+# (arguments, a word the one line must contain: the option or the file at fault)
+CASES = [
+    # pose files
+    (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt"),
+    (["ik", "--file", "{d}/empty.txt"], "holds no poses"),
+    (["ik", "--file", "{d}/empty.npy"], "holds no poses"),
+    (["ik", "--file", "{d}/short.txt"], "16 numbers per line"),
+    (["ik", "--file", "{d}/ragged.txt"], "--file {d}/ragged.txt"),
+    (["ik", "--file", "{d}/notrot.txt"], "--file {d}/notrot.txt: pose[0] has a rotation part"),
+    (["ik", "--file", "{d}/bad.npy"], "shape (3, 3)"),
+    (["ik", "--file", "{d}/obj.npy"], "--file {d}/obj.npy"),
+    (["ik", "--file", "{d}/fake.npy"], "--file {d}/fake.npy"),
+    (["ik", "--file", "{d}/adir"], "'--file'"),
+    (["ik", "--file", "{d}/missing.txt"], "'--file'"),
+    (["view", "--file", "{d}/three.npy", "--index", "5", "--html", "{d}/v.html", "--no-server"], "--index"),
+    # non-finite and absurd numbers
+    (["ik", "--paper-pose", "nan"], "'--paper-pose'"),
+    (["ik", "--xyz", "nan", "0", "0"], "'--xyz'"),
+    (["ik", "--xyz", "1", "1", "1", "--rpy", "inf", "0", "0"], "'--rpy'"),
+    (["ik", "--matrix", *NOT_ROTATION], "--matrix has a rotation part"),
+    (["ik", "--a2", "nan"], "'--a2'"),
+    (["urdf", "--a2", "1e300"], "a2 = 1e+300 is too large"),
+    (["info", "--d1", "-5000"], "--d1"),
+    (["info", "--a5", "-1"], "--a5"),
+    (["map", "--offset", "nan"], "'--offset'"),
+    (["cusp", "--p-ez", "inf"], "'--p-ez'"),
+    (["ik", "--method", "sampling", "--n", "2"], "'--n'"),
+    # sizes
+    (["counts", "--family", "zaxis", "--resolution", "0"], "'--resolution'"),
+    (["counts", "--family", "vertical", "--resolution", "100000"], "--yes"),
+    (["map", "--resolution", "0"], "'--resolution'"),
+    (["map", "--resolution", "100000"], "--yes"),
+    (["sweep", "--grid", "0"], "'--grid'"),
+    (["sweep", "--poses", "-1"], "'--poses'"),
+    (["sweep", "--grid", "10000"], "--yes"),
+    (["sweep", "--poses", "100000000"], "--yes"),
+    (["conditions", "--grid", "0"], "'--grid'"),
+    (["compare-ur5", "--poses", "0"], "'--poses'"),
+    (["compare-ur5", "--starts", "0"], "'--starts'"),
+    (["map", "--workers", "0"], "'--workers'"),
+    # ranges and combinations
+    (["map", "--extent", "1", "0", "0", "1"], "--extent"),
+    (["map", "--at", "1", "0", "0", "--rpy", "0", "0", "0"], "--at"),
+    (["sweep", "--a2-range", "2", "1"], "--a2-range"),
+    (["sweep", "--a5-range", "-1", "1"], "--a5-range"),
+    (["ik", "--xyz", "1", "1", "1", "--paper-pose", "2"], "only one of"),
+    (["ik", "--rpy", "0", "0", "0"], "--rpy goes with --xyz"),
+    (["ik", "--matrix", "1", "2"], "'--matrix'"),
+    (["view", "--path", "3", "3", "--html", "{d}/v.html", "--no-server"], "--path"),
+    (["view", "--path", "0", "99", "--html", "{d}/v.html", "--no-server"], "--path (0, 99) is out of range"),
+    (["view", "--no-server"], "--html"),
+    # output paths, refused before computing
+    (["map", "-o", "{d}/x.npz"], "unsupported format '.npz'"),
+    (["map", "-o", "/proc/x.png"], "/proc"),
+    (["sweep", "-o", "{d}/afile/x.png"], "is a file"),
+    (["counts", "--family", "zaxis", "-o", "{d}/adir"], "is a directory"),
+    (["conditions", "--plot", "{d}/c.txt"], "unsupported format '.txt'"),
+    (["cusp", "--plot", "/proc/c.png"], "/proc"),
+    (["urdf", "-o", "{d}/afile/sub/x.urdf"], "is a file"),
+    (["view", "--html", "{d}/v.png", "--no-server"], "unsupported format '.png'"),
+    (["demo", "--out", "{d}/afile"], "--out"),
+    # unknown commands and options
+    (["nosuch"], "No such command"),
+    (["ik", "--bogus"], "--bogus"),
+]
+
+
+def _fill(args, d):
+    return [a.format(d=d) for a in args]
+
+
+def _assert_one_error_line(text: str, exit_code: int, word: str) -> None:
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert exit_code != 0, text
+    assert "Traceback" not in text, text
+    assert len(lines) == 1, text
+    assert lines[0].startswith("Error: "), text
+    assert word in lines[0], text
+
+
+@pytest.mark.parametrize("args, word", CASES, ids=[" ".join(c[0])[:60] for c in CASES])
+def test_misuse_is_one_error_line(files, args, word):
+    res = CliRunner().invoke(main, _fill(args, files))
+    assert isinstance(res.exception, SystemExit), repr(res.exception)  # nothing escaped click
+    _assert_one_error_line(res.output, res.exit_code, word.format(d=files))
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only directories")
+def test_read_only_directory_refused(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        res = CliRunner().invoke(main, ["map", "-o", str(ro / "x.png")])
+        _assert_one_error_line(res.output, res.exit_code, "cannot write in")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_nothing_is_written_or_created_by_a_refused_output(files):
+    target = files / "new" / "deeper"
+    res = CliRunner().invoke(main, ["map", "-o", str(target / "x.npz")])
+    assert res.exit_code != 0 and not (files / "new").exists()
+
+
+SUBPROCESS_CASES = [  # a pose file, an overflow (each ~4 s: a fresh interpreter imports numba, pinocchio)
+    (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt"),
+    (["urdf", "--a2", "1e300"], "a2 = 1e+300 is too large"),
+]
+
+
+@pytest.mark.parametrize("args, word", SUBPROCESS_CASES, ids=[c[0][0] + " " + c[0][1] for c in SUBPROCESS_CASES])
+def test_misuse_in_a_real_process_prints_no_traceback(files, args, word):
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env.pop("TRANSPRESSOR_DEBUG", None)
+    p = subprocess.run([sys.executable, "-m", "transpressor.cli", *_fill(args, files)], capture_output=True, text=True, env=env, timeout=120)
+    assert p.stdout.strip() == ""
+    _assert_one_error_line(p.stderr, p.returncode, word.format(d=files))
+
+
+def test_errors_from_deep_inside_are_one_line_unless_debugging():
+    args = ["ik", "--method", "analytic", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3"]  # not a closed-form pose: ValueError in the solver
+    res = CliRunner().invoke(main, args)
+    _assert_one_error_line(res.output, res.exit_code, "Error: ")
+    assert isinstance(CliRunner().invoke(main, args, env={"TRANSPRESSOR_DEBUG": "1"}).exception, ValueError)
+    assert isinstance(CliRunner().invoke(main, ["--debug", *args]).exception, ValueError)
+
+
+def test_unexpected_exceptions_become_one_line(monkeypatch):
+    import transpressor.robot as robot_mod
+
+    def boom(self):
+        raise TypeError("a bug")
+
+    monkeypatch.setattr(robot_mod.Transpressor, "urdf", boom)
+    res = CliRunner().invoke(main, ["urdf"])
+    _assert_one_error_line(res.output, res.exit_code, "unexpected TypeError: a bug (set TRANSPRESSOR_DEBUG=1")
+    res = CliRunner().invoke(main, ["--debug", "urdf"])
+    assert isinstance(res.exception, TypeError)  # --debug lets it through with its traceback
+
+
+# ----------------------------------------------------------------------------- size guards
+def test_documented_sizes_run_without_yes(robot):
+    _check_map(robot=robot, at_xyz=None, rpy=None, family=None, extent=None, resolution=400, workers=None, yes=False)
+    _check_map(robot=robot, at_xyz=(1, 0.5, 1.5), rpy=None, family=None, extent=None, resolution=400, workers=2, yes=False)
+    _check_sweep(grid_n=40, a2_range=(1.05, 4.0), a5_range=(0.02, 1.5), poses=5000, workers=2, yes=False)
+
+
+def test_yes_overrides_the_guard_and_the_message_states_the_estimate():
+    with pytest.raises(Exception) as e:
+        check_size("job", 7200.0, 1e6, False, "--grid")
+    assert "estimated 2 h on one core and 1 MB" in str(e.value.format_message())
+    check_size("job", 7200.0, 1e6, True, "--grid")
+
+
+# ----------------------------------------------------------------------------- output hygiene
+def _strict_json(text):
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON token {token}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_json_never_holds_nan_or_infinity():
+    text = dumps({"a": float("nan"), "b": [np.inf, -np.inf, np.float32(1.5)], "c": np.array([1.0, np.nan]), "d": np.int64(3)})
+    assert _strict_json(text) == {"a": None, "b": [None, None, 1.5], "c": [1.0, None], "d": 3}
+    res = CliRunner().invoke(main, ["ik", "--json", "--xyz", "1", "1", "1"])
+    assert res.exit_code == 0
+    assert _strict_json(res.output)["count"] > 0
+
+
+def test_help_summaries_and_output_have_no_cut_sentences_or_latex_labels():
+    for name, cmd in main.commands.items():
+        summary = cmd.get_short_help_str(limit=45)  # what `transpressor --help` lists
+        assert not summary.rstrip(".").endswith("Sect") and "Sect...." not in summary, (name, summary)
+    for cmd in main.commands:
+        text = CliRunner().invoke(main, [cmd, "--help"]).output
+        assert "endeffectorpose" not in text and "Eq. (" not in text, cmd
+    info = CliRunner().invoke(main, ["info"]).output
+    assert "-0." not in info and "-0 " not in info and "= -0" not in info
+    # The home pose is exact in the DH table: FK at q = 0 has no negative zero to print.
+    assert "[[1.  0.  0.  3.5]" in info
+
+
+def test_view_of_several_poses_says_which_it_shows(files, monkeypatch):
+    import transpressor.viz as viz
+
+    shown = []
+
+    def fake_show(robot, T, layout="overlay", path=None):
+        shown.append(T)
+        return SimpleNamespace(messages=[], nodes=[], static_html=lambda: "<html></html>", viewer=None)
+
+    monkeypatch.setattr(viz, "show_solutions", fake_show)
+    html = files / "v.html"
+    res = CliRunner().invoke(main, ["view", "--file", str(files / "three.npy"), "--index", "2", "--html", str(html), "--no-server"])
+    assert res.exit_code == 0, res.output
+    assert "showing pose 2 of 3" in res.output
+    np.testing.assert_allclose(shown[0], paper_pose(2.5))

@@ -1,0 +1,287 @@
+"""Errors a user can act on: one-line error reporting for the ``transpressor`` command and the
+checks that run before any work starts.
+
+Every failure of a command ends as one line on stderr, ``Error: <what, naming the option or
+file>``, and a non-zero exit status (2 for usage errors, as click has it, 1 otherwise); no
+traceback. Click's own usage errors keep their wording but lose the multi-line usage block
+(the line ends with ``(see 'transpressor CMD --help')`` instead). Anything else a command
+raises (``ValueError`` from validation, ``OSError`` from files, overflow, memory) is caught
+once, at the root group (:class:`OneLineGroup`). ``TRANSPRESSOR_DEBUG=1`` in the
+environment, or ``transpressor --debug CMD``, lets non-click exceptions through with their
+traceback.
+
+Checks before starting: numbers must be finite (:data:`FINITE`), output paths writable with a
+supported suffix (:func:`output_file`), pose files readable and well-formed
+(:func:`load_pose_file`), and large jobs are refused unless ``--yes`` (:func:`check_size`),
+with the estimate in the message.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import click
+import numpy as np
+
+DEBUG_ENV = "TRANSPRESSOR_DEBUG"
+
+IMAGE_SUFFIXES = (".png", ".svg", ".pdf")  # what matplotlib's Agg back end writes; the plots use it
+
+# Work estimates. IK_RATE: the exact batch solver's throughput on one core (benchmarks/ik.py
+# measures 32,220 poses/s). Without --yes a job may take MAX_SECONDS on one core and use
+# at most MAX_MEMORY_FRACTION of the machine's memory (capped at MAX_MEMORY_BYTES).
+IK_RATE = 30_000.0
+MAX_SECONDS = 1800.0
+MAX_MEMORY_BYTES = 4e9
+MAX_MEMORY_FRACTION = 0.5
+
+
+class OneLineError(click.ClickException):
+    """A click error shown as exactly one line ``Error: ...`` on stderr."""
+
+    def __init__(self, message: str, exit_code: int = 1):
+        super().__init__(" ".join(str(message).split()))
+        self.exit_code = exit_code
+
+    def show(self, file=None) -> None:
+        click.echo(f"Error: {self.format_message()}", err=True)
+
+
+def describe(exc: BaseException) -> str:
+    """A one-line account of an exception that the user can act on."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        what = exc.strerror or type(exc).__name__
+        both = f"{exc.filename} -> {exc.filename2}" if exc.filename2 is not None else f"{exc.filename}"
+        return f"{what}: {both}"
+    text = str(exc).strip()
+    if isinstance(exc, MemoryError):
+        return f"out of memory ({text})" if text else "out of memory: the job is too large for this machine"
+    if isinstance(exc, OverflowError):
+        return f"numeric overflow ({text or 'a value is too large'}): a value given is too large"
+    if isinstance(exc, FloatingPointError):
+        return f"floating-point error: {text}"
+    return text or type(exc).__name__
+
+
+def _debug(ctx: click.Context | None) -> bool:
+    if os.environ.get(DEBUG_ENV, "").strip() not in ("", "0"):
+        return True
+    return bool(ctx is not None and ctx.find_root().params.get("debug"))
+
+
+@contextlib.contextmanager
+def one_line_errors(ctx: click.Context | None = None) -> Iterator[None]:
+    """Turn every exception of a command into a :class:`OneLineError` (see the module docstring)."""
+    try:
+        yield
+    except (click.exceptions.Exit, click.Abort, OneLineError):
+        raise
+    except click.UsageError as exc:
+        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+        raise OneLineError(exc.format_message() + hint, exc.exit_code) from exc
+    except click.ClickException as exc:
+        raise OneLineError(exc.format_message(), exc.exit_code) from exc
+    except (ValueError, OSError, ArithmeticError, MemoryError) as exc:  # LinAlgError is a ValueError
+        if _debug(ctx):
+            raise
+        raise OneLineError(describe(exc)) from exc
+    except Exception as exc:  # a bug: still one line, with the way to get the traceback
+        if _debug(ctx):
+            raise
+        raise OneLineError(f"unexpected {type(exc).__name__}: {describe(exc)} (set {DEBUG_ENV}=1 for the traceback)") from exc
+
+
+class OneLineGroup(click.Group):
+    """Root group that reports every error of every subcommand as one line."""
+
+    def make_context(self, info_name, args, parent=None, **extra):
+        with one_line_errors():
+            return super().make_context(info_name, args, parent=parent, **extra)
+
+    def invoke(self, ctx: click.Context):
+        with one_line_errors(ctx):
+            return super().invoke(ctx)
+
+
+class FiniteFloat(click.ParamType):
+    """A float option that refuses ``nan`` and ``inf`` while parsing, naming the option."""
+
+    name = "float"
+
+    def convert(self, value, param, ctx):
+        v = click.FLOAT.convert(value, param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        return v
+
+
+FINITE = FiniteFloat()
+
+
+# ----------------------------------------------------------------------------- output paths
+def _nearest_existing(path: Path) -> Path:
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def writable_dir_problem(directory: Path) -> str | None:
+    """Why ``directory`` cannot be created or written into, or None.
+
+    Probes by creating (and removing) a temporary file in the nearest existing ancestor:
+    permission bits alone say nothing for root, and ``/proc`` or read-only mounts refuse
+    files whatever the bits say.
+    """
+    directory = Path(directory)
+    base = _nearest_existing(directory)
+    if not base.is_dir():
+        return f"cannot create directory {directory}: {base} is a file"
+    try:
+        fd, probe = tempfile.mkstemp(dir=base, prefix=".transpressor-probe-")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        return f"cannot write in {base}: {exc.strerror or exc}"
+    return None
+
+
+def output_file_problem(path: Path, suffixes: tuple[str, ...] | None = None) -> str | None:
+    """Why ``path`` cannot be written as an output file (format, a directory in the way, permissions), or None."""
+    path = Path(path)
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        return f"{path}: unsupported format '{path.suffix or '(no suffix)'}', use one of {', '.join(suffixes)}"
+    if path.is_dir():
+        return f"{path} is a directory"
+    if path.exists() and not os.access(path, os.W_OK):
+        return f"{path} is not writable"
+    return writable_dir_problem(path.parent)
+
+
+def output_file(suffixes: tuple[str, ...] | None = None, siblings: tuple[str, ...] = ()) -> Callable:
+    """Click callback checking an output file option before anything runs.
+
+    ``siblings``: suffixes of files written next to it (``.npz`` data of a plot), checked too.
+    """
+
+    def callback(ctx: click.Context, param: click.Parameter, value):
+        if value is None or ctx.resilient_parsing:
+            return value
+        problem = output_file_problem(value, suffixes)
+        for suffix in siblings:
+            problem = problem or output_file_problem(Path(value).with_suffix(suffix))
+        if problem:
+            raise click.BadParameter(problem, ctx=ctx, param=param)
+        return value
+
+    return callback
+
+
+def output_dir(ctx: click.Context, param: click.Parameter, value):
+    """Click callback: ``value`` is (or can be created as) a writable directory."""
+    if value is None or ctx.resilient_parsing:
+        return value
+    problem = f"{value} is a file, not a directory" if Path(value).is_file() else writable_dir_problem(Path(value))
+    if problem:
+        raise click.BadParameter(problem, ctx=ctx, param=param)
+    return value
+
+
+# ----------------------------------------------------------------------------- pose files
+def load_pose_file(path: Path, option: str = "--file") -> np.ndarray:
+    """Poses ``(N, 4, 4)`` from ``.npy`` (``(N, 4, 4)``, ``(4, 4)``, ``(N, 16)``, ``(16,)``) or
+    text (16 numbers per line, the pose row by row; ``#`` comments). Not yet validated as
+    poses. Raises :class:`OneLineError` naming ``option`` and the file.
+    """
+    path = Path(path)
+    where = f"{option} {path}"
+    try:
+        if path.suffix.lower() == ".npy":
+            arr = np.load(path, allow_pickle=False)
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty file: an error below instead
+                arr = np.loadtxt(path, ndmin=2, comments="#")
+    except (ValueError, OSError, EOFError) as exc:
+        kind = ".npy file" if path.suffix.lower() == ".npy" else "text file of 16 numbers per line"
+        raise OneLineError(f"{where}: cannot read it as a {kind} ({describe(exc)})", exit_code=2) from exc
+    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "iuf":
+        raise OneLineError(f"{where}: holds {getattr(arr, 'dtype', type(arr).__name__)} data, not numbers", exit_code=2)
+    if arr.size == 0:
+        raise OneLineError(f"{where}: holds no poses", exit_code=2)
+    if arr.shape in ((4, 4), (16,)):
+        arr = arr.reshape(1, 4, 4)
+    elif arr.ndim == 2 and arr.shape[1] == 16:
+        arr = arr.reshape(-1, 4, 4)
+    elif not (arr.ndim == 3 and arr.shape[1:] == (4, 4)):
+        want = "16 numbers per line (a 4x4 pose row by row)" if path.suffix.lower() != ".npy" else "shape (N, 4, 4), (4, 4), (N, 16) or (16,)"
+        got = f"{arr.shape[-1]} per line" if path.suffix.lower() != ".npy" else f"shape {arr.shape}"
+        raise OneLineError(f"{where}: expected {want}, got {got}", exit_code=2)
+    return arr.astype(float)
+
+
+# ----------------------------------------------------------------------------- work estimates
+def memory_limit() -> float:
+    """Bytes a job may use without ``--yes``: half the physical memory, at most 4 GB."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        total = 2 * MAX_MEMORY_BYTES
+    return min(MAX_MEMORY_BYTES, MAX_MEMORY_FRACTION * total)
+
+
+def format_seconds(s: float) -> str:
+    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
+        if s >= size:
+            return f"{s / size:.3g} {unit}"
+    return f"{s:.2g} s"
+
+
+def format_bytes(b: float) -> str:
+    for unit, size in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if b >= size:
+            return f"{b / size:.3g} {unit}"
+    return f"{b / 1e3:.3g} kB"
+
+
+def check_size(what: str, seconds: float, nbytes: float, yes: bool, reduce: str) -> None:
+    """Refuse a job estimated above :data:`MAX_SECONDS` on one core or :func:`memory_limit`
+    unless ``yes``; the message states the estimate and what to reduce."""
+    limit = memory_limit()
+    if yes or (seconds <= MAX_SECONDS and nbytes <= limit):
+        return
+    raise OneLineError(
+        f"{what}: estimated {format_seconds(seconds)} on one core and {format_bytes(nbytes)} of memory, over the "
+        f"limits without --yes ({format_seconds(MAX_SECONDS)}, {format_bytes(limit)}); reduce {reduce} or pass --yes",
+        exit_code=2,
+    )
+
+
+# ----------------------------------------------------------------------------- JSON
+def json_safe(obj: Any) -> Any:
+    """``obj`` with numpy scalars and arrays as Python values and NaN / infinities as ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def dumps(obj: Any, **kw) -> str:
+    """Strict JSON (no ``NaN`` / ``Infinity`` tokens): non-finite numbers become ``null``."""
+    return json.dumps(json_safe(obj), allow_nan=False, **kw)

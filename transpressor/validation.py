@@ -1,0 +1,215 @@
+"""Input validation shared by every public entry point: joint vectors, joint batches, poses.
+
+One place decides what the API accepts, so every function refuses bad input with the same
+``ValueError``, naming the argument the caller passed and the shape they passed:
+
+- :func:`real_array`: any array-like of real numbers as float64. Integers are converted
+  explicitly; ``bool``, complex, object (ragged lists, ``None``), string and masked arrays
+  (``numpy.ma``: the mask would be silently dropped) are refused.
+- :func:`joint_batch` / :func:`joint_vector`: DH joint angles in radians, ``(6,)`` or
+  ``(N, 6)``, finite.
+- :func:`pose_batch` / :func:`pose`: 4x4 homogeneous poses ``T_E`` in the base frame
+  ``T_1``, finite, last row ``(0, 0, 0, 1)``, rotation orthonormal with ``det = +1``. The
+  rotation is then projected onto SO(3) in float64, so the solvers meet their residual
+  bound against an exact rotation.
+
+Tolerance of the pose test. A float64 pose must be orthonormal within :data:`ORTHO_TOL`
+(``1e-9``). A float32 pose only carries float32 precision (``eps = 1.2e-7``): rounding a
+rotation to float32 alone leaves ``|R^T R - I|`` near ``1e-7``, so float32 input is tested
+against :data:`FLOAT32_TOL_ULPS` float32 ulps instead (about ``1.2e-5``) and then projected
+in float64 like any other pose. The solutions are exact for the *projected* pose; against
+the float32 numbers given they agree only to float32 accuracy (about ``1e-6`` relative), as
+the input itself does. Half precision (float16, ``eps = 1e-3``) is refused: no useful pose
+fits in it.
+
+Leading names: the ``name`` argument of each function is the name the *caller* knows (a
+parameter such as ``"Ts"``, or a CLI option such as ``"--matrix"``); every message starts
+with it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import njit
+
+ORTHO_TOL = 1e-9
+"""Orthonormality tolerance ``|R^T R - I|_F`` (and of the last row) for float64 poses."""
+
+FLOAT32_TOL_ULPS = 100
+"""Tolerance for float32 poses in float32 ulps (``100 * 1.19e-7 = 1.2e-5``)."""
+
+
+def real_array(x, name: str) -> np.ndarray:
+    """``x`` as a float64 ndarray (a copy only when needed); refuses non-real input.
+
+    Raises
+    ------
+    ValueError
+        For masked arrays, bool, complex, object, string or other non-numeric dtypes, and
+        for ragged nested sequences; the message starts with ``name``.
+    """
+    if np.ma.isMaskedArray(x):
+        raise ValueError(f"{name} is a masked array (numpy.ma); pass plain values (e.g. x.filled(...)), the mask would be lost")
+    try:
+        arr = np.asarray(x)
+    except (ValueError, TypeError) as exc:  # ragged nesting raises here in numpy >= 1.24
+        raise ValueError(f"{name} is not a rectangular array of numbers ({exc})") from None
+    kind = arr.dtype.kind
+    if kind == "b":
+        raise ValueError(f"{name} has dtype bool; pass numbers (angles in radians, lengths)")
+    if kind == "c":
+        raise ValueError(f"{name} has complex dtype {arr.dtype}; only real values are accepted")
+    if kind == "O":
+        raise ValueError(f"{name} is not an array of numbers (dtype object: ragged nesting or non-numeric entries)")
+    if kind not in "iuf":
+        raise ValueError(f"{name} has non-numeric dtype {arr.dtype}")
+    return arr.astype(np.float64, copy=False)
+
+
+def _finite(arr: np.ndarray, name: str) -> None:
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = "" if arr.ndim == 0 else f" (first at index {tuple(int(i) for i in bad)})"
+        raise ValueError(f"{name} contains NaN or infinite values{where}")
+
+
+def joint_batch(q, name: str = "q", allow_single: bool = True) -> tuple[np.ndarray, bool]:
+    """Validate DH joint angles (radians): ``(6,)`` (if ``allow_single``) or ``(N, 6)``, finite.
+
+    Returns
+    -------
+    qs : ``(N, 6)`` C-contiguous float64 (a copy if the input was not already one).
+    single : whether the input was one ``(6,)`` vector (callers return ``out[0]`` then).
+    """
+    arr = real_array(q, name)
+    single = arr.ndim == 1
+    if (single and not allow_single) or arr.ndim not in (1, 2) or arr.shape[-1] != 6:
+        want = "(6,) or (N, 6)" if allow_single else "(N, 6)"
+        raise ValueError(f"{name} must have shape {want}, got {arr.shape}")
+    _finite(arr, name)
+    return np.ascontiguousarray(arr.reshape(-1, 6)), single
+
+
+def joint_vector(q, name: str = "q") -> np.ndarray:
+    """Validate one joint vector: ``(6,)`` finite radians, returned as a float64 copy."""
+    arr = real_array(q, name)
+    if arr.shape != (6,):
+        raise ValueError(f"{name} must have shape (6,), got {arr.shape}")
+    _finite(arr, name)
+    return arr.copy()
+
+
+@njit(cache=True)
+def _check_and_project(Ts, tol):
+    """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place."""
+    n = Ts.shape[0]
+    code = np.zeros(n, dtype=np.int64)
+    err = np.zeros(n)
+    for k in range(n):
+        T = Ts[k]
+        if not np.all(np.isfinite(T)):
+            code[k] = 1
+            continue
+        if abs(T[3, 0]) > tol or abs(T[3, 1]) > tol or abs(T[3, 2]) > tol or abs(T[3, 3] - 1.0) > tol:
+            code[k] = 2
+            continue
+        R = T[:3, :3].copy()
+        e = 0.0
+        for i in range(3):
+            for j in range(3):
+                d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
+                e += d * d
+        err[k] = np.sqrt(e)
+        if err[k] > tol or np.linalg.det(R) < 0:
+            code[k] = 3
+            continue
+        # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error
+        # (three steps take 1.2e-5 to below float64 rounding).
+        for _ in range(3):
+            R = 1.5 * R - 0.5 * (R @ R.T @ R)
+        T[:3, :3] = R
+        T[3, :3] = 0.0
+        T[3, 3] = 1.0
+    return code, err
+
+
+def pose_tolerance(dtype) -> float:
+    """Orthonormality tolerance for poses given in ``dtype`` (see the module docstring)."""
+    dtype = np.dtype(dtype)
+    if dtype.kind != "f" or np.finfo(dtype).eps <= np.finfo(np.float64).eps:
+        return ORTHO_TOL  # integers, float64, longdouble
+    return max(ORTHO_TOL, FLOAT32_TOL_ULPS * float(np.finfo(dtype).eps))
+
+
+def pose_batch(T, name: str = "T", allow_single: bool = True) -> tuple[np.ndarray, bool]:
+    """Validate poses: ``(4, 4)`` (if ``allow_single``) or ``(N, 4, 4)``.
+
+    Finite, last row ``(0, 0, 0, 1)`` and rotation part orthonormal with ``det = +1``
+    within :func:`pose_tolerance` of the input's dtype.
+
+    Returns
+    -------
+    Ts : ``(N, 4, 4)`` float64 copy with each rotation projected onto SO(3).
+    single : whether the input was one ``(4, 4)`` pose.
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` (and the index ``name[k]`` of the first bad pose of a batch).
+    """
+    raw = real_array(T, name)
+    src_dtype = np.asarray(T).dtype  # the precision the caller's numbers carry
+    if src_dtype == np.float16:
+        raise ValueError(f"{name} has dtype float16, too imprecise for a pose; pass float32 or float64")
+    single = raw.ndim == 2
+    if (single and not allow_single) or raw.ndim not in (2, 3) or raw.shape[-2:] != (4, 4):
+        want = "(4, 4) or (N, 4, 4)" if allow_single else "(N, 4, 4)"
+        raise ValueError(f"{name} must have shape {want}, got {raw.shape}")
+    arr = np.array(raw.reshape(-1, 4, 4), dtype=np.float64, order="C", copy=True)
+    code, err = _check_and_project(arr, pose_tolerance(src_dtype))
+    bad = np.flatnonzero(code)
+    if bad.size:
+        k = int(bad[0])
+        msg = {
+            1: "contains NaN or infinite values",
+            2: "is not homogeneous: its last row must be (0, 0, 0, 1)",
+            3: f"has a rotation part that is not a rotation matrix (|R^T R - I| = {err[k]:.2e}, det must be +1)",
+        }[int(code[k])]
+        raise ValueError(f"{name} {msg}" if single else f"{name}[{k}] {msg}")
+    return arr, single
+
+
+def pose(T, name: str = "T") -> np.ndarray:
+    """Validate one ``(4, 4)`` pose (see :func:`pose_batch`); returns the projected float64 copy."""
+    arr = real_array(T, name)
+    if arr.shape != (4, 4):
+        raise ValueError(f"{name} must have shape (4, 4), got {arr.shape}")
+    return pose_batch(T, name)[0][0]
+
+
+def index_pair(pair, n: int, name: str = "path") -> tuple[int, int]:
+    """Two different indices into ``n`` items (solutions), as Python ints.
+
+    Accepts integer-valued numbers (``numpy`` integers included); refuses bool, floats with a
+    fractional part, equal indices and indices outside ``[0, n - 1]``.
+    """
+    try:
+        items = list(pair)
+    except TypeError:
+        raise ValueError(f"{name} must be a pair (I, J) of solution indices, got {pair!r}") from None
+    if len(items) != 2:
+        raise ValueError(f"{name} must be a pair (I, J) of solution indices, got {len(items)} value(s)")
+    out = []
+    for v in items:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name} must hold two integers, got {pair!r}")
+        out.append(int(v))
+    i, j = out
+    if i == j:
+        raise ValueError(f"{name} must name two different solutions, got {i} twice")
+    if n < 2:
+        raise ValueError(f"{name} ({i}, {j}) needs two solutions, the pose has {n}")
+    if not (0 <= i < n and 0 <= j < n):
+        raise ValueError(f"{name} ({i}, {j}) is out of range: solution indices are 0..{n - 1}")
+    return i, j
