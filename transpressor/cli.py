@@ -403,7 +403,7 @@ def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) 
     click.echo(f"wrote {output} and {npz}")
 
 
-@main.command(short_help="Paper Sect. 4: the 16 IKS in aspect classes, certified changes of solution.")
+@main.command(short_help="Paper Sect. 4: aspect classes of the IKS and certified changes of solution between them.")
 @robot_options
 @click.option("--p-ez", type=FINITE, default=math.sqrt(5.0), show_default="sqrt(5)", help="Height of the paper's pose.")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON.")
