@@ -102,34 +102,58 @@ def joint_vector(q, name: str = "q") -> np.ndarray:
 
 @njit(cache=True)
 def _check_and_project(Ts, tol):
-    """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place."""
+    """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place.
+
+    Scalar loops into two 3x3 scratch arrays: no allocation per pose, so validating a batch
+    costs a small fraction of solving it (the fast path of maps and sweeps validates too).
+    """
     n = Ts.shape[0]
     code = np.zeros(n, dtype=np.int64)
     err = np.zeros(n)
+    G = np.empty((3, 3))  # R^T R
+    H = np.empty((3, 3))  # R G
     for k in range(n):
         T = Ts[k]
-        if not np.all(np.isfinite(T)):
+        finite = True
+        for i in range(4):
+            for j in range(4):
+                if not np.isfinite(T[i, j]):
+                    finite = False
+        if not finite:
             code[k] = 1
             continue
         if abs(T[3, 0]) > tol or abs(T[3, 1]) > tol or abs(T[3, 2]) > tol or abs(T[3, 3] - 1.0) > tol:
             code[k] = 2
             continue
-        R = T[:3, :3].copy()
         e = 0.0
         for i in range(3):
             for j in range(3):
-                d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
+                d = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j] - (1.0 if i == j else 0.0)
                 e += d * d
         err[k] = np.sqrt(e)
-        if err[k] > tol or np.linalg.det(R) < 0:
+        det = (
+            T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+            - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
+        )
+        if err[k] > tol or det < 0:
             code[k] = 3
             continue
         # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error
-        # (three steps take 1.2e-5 to below float64 rounding).
+        # (three steps take 1.2e-5, float32 input, to float64 rounding).
         for _ in range(3):
-            R = 1.5 * R - 0.5 * (R @ R.T @ R)
-        T[:3, :3] = R
-        T[3, :3] = 0.0
+            for i in range(3):
+                for j in range(3):
+                    G[i, j] = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
+            for i in range(3):
+                for j in range(3):
+                    H[i, j] = T[i, 0] * G[0, j] + T[i, 1] * G[1, j] + T[i, 2] * G[2, j]
+            for i in range(3):
+                for j in range(3):
+                    T[i, j] = 1.5 * T[i, j] - 0.5 * H[i, j]
+        T[3, 0] = 0.0
+        T[3, 1] = 0.0
+        T[3, 2] = 0.0
         T[3, 3] = 1.0
     return code, err
 
