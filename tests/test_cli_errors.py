@@ -242,3 +242,9 @@ def test_view_of_several_poses_says_which_it_shows(files, monkeypatch):
     assert res.exit_code == 0, res.output
     assert "showing pose 2 of 3" in res.output
     np.testing.assert_allclose(shown[0], paper_pose(2.5))
+
+
+def test_no_latex_labels_in_error_messages():
+    res = CliRunner().invoke(main, ["ik", "--method", "analytic", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3"])
+    _assert_one_error_line(res.output, res.exit_code, "neither closed-form family")
+    assert "endeffectorpose" not in res.output

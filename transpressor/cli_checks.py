@@ -19,6 +19,7 @@ with the estimate in the message.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
@@ -89,8 +90,8 @@ def one_line_errors(ctx: click.Context | None = None) -> Iterator[None]:
     except click.ClickException as exc:
         raise OneLineError(exc.format_message(), exc.exit_code) from exc
     except (ValueError, OSError, ArithmeticError, MemoryError) as exc:  # LinAlgError is a ValueError
-        if _debug(ctx):
-            raise
+        if _debug(ctx) or (isinstance(exc, OSError) and exc.errno == errno.EPIPE):
+            raise  # a closed pipe (`transpressor urdf | head`): click ends quietly, as it should
         raise OneLineError(describe(exc)) from exc
     except Exception as exc:  # a bug: still one line, with the way to get the traceback
         if _debug(ctx):

@@ -147,7 +147,7 @@ def solve_analytic_pose(table: np.ndarray, TE: np.ndarray) -> tuple[np.ndarray, 
     fam = family_of(TE)
     if fam is None:
         raise ValueError(
-            "pose is in neither closed-form family (vertical z_E, or Eq. (endeffectorpose) on the z1 axis "
+            "pose is in neither closed-form family (vertical z_E, or the paper's pose (Eq. 1) on the z1 axis "
             f"rotated about z1, within {FAMILY_TOL:g}); use method='exact' or 'auto'"
         )
     cands, infinite = _vertical(table, TE) if fam == "vertical" else _zaxis(table, TE)
