@@ -232,11 +232,12 @@ def test_view_of_several_poses_says_which_it_shows(files, monkeypatch):
 
     shown = []
 
-    def fake_show(robot, T, layout="overlay", path=None):
+    def fake_show(robot, T, layout="overlay", path=None, viewer=None):
         shown.append(T)
-        return SimpleNamespace(messages=[], nodes=[], static_html=lambda: "<html></html>", viewer=None)
+        return SimpleNamespace(messages=[], nodes=[], static_html=lambda: "<html></html>", viewer=viewer)
 
     monkeypatch.setattr(viz, "show_solutions", fake_show)
+    monkeypatch.setattr(viz, "start_viewer", lambda host: None)
     html = files / "v.html"
     res = CliRunner().invoke(main, ["view", "--file", str(files / "three.npy"), "--index", "2", "--html", str(html), "--no-server"])
     assert res.exit_code == 0, res.output

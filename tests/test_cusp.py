@@ -123,11 +123,24 @@ def test_pairs_the_search_does_not_join_are_reported_as_not_found(monkeypatch, t
 
 
 def test_near_singular_iks_are_reported_and_never_joined():
-    # theta3 = pi/2: elbow stretched, c3 = 0 at the IKS of this pose
-    T = R.fk(np.array([0.3, 0.5, np.pi / 2, -0.4, 1.1, 0.2]))
+    # theta3 = pi/2: elbow stretched, c3 = 0 at the IKS of this pose. The pose is rounded,
+    # and at a fold the IKS are only determined to ~sqrt(rounding) (about 1e-9 in theta3), so
+    # take the first of a few such poses whose IKS all fall within SINGULAR_TOL of c3 = 0.
+    from transpressor.singularity import SINGULAR_TOL
+
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        q[2] = np.pi / 2
+        T = R.fk(q)
+        Q = R.ik(T).q
+        if len(Q) and np.all(np.abs(np.cos(Q[:, 2])) <= SINGULAR_TOL):
+            break
+    else:
+        pytest.fail("no theta3 = pi/2 pose with all IKS within SINGULAR_TOL of c3 = 0")
     rep = cusp_report(R, T)
     Q = np.array([s["q"] for s in rep["solutions"]]).reshape(-1, 6)
-    assert len(Q) >= 1 and np.all(np.abs(np.cos(Q[:, 2])) < 1e-9)
+    assert len(Q) >= 1 and np.all(np.abs(np.cos(Q[:, 2])) <= SINGULAR_TOL)
     assert rep["singular"] == list(range(len(Q))) and rep["classes"] == {}
     assert all(s["class"] is None and s["signs"][0] == 0 for s in rep["solutions"])
     for p in rep["pairs"]:

@@ -100,6 +100,9 @@ def joint_vector(q, name: str = "q") -> np.ndarray:
     return arr.copy()
 
 
+IDEMPOTENT_ERR = 1e-14  # |R^T R - I|_F at or below which a rotation is kept as given
+
+
 @njit(cache=True)
 def _check_and_project(Ts, tol):
     """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place.
@@ -140,8 +143,10 @@ def _check_and_project(Ts, tol):
             code[k] = 3
             continue
         # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error
-        # (three steps take 1.2e-5, float32 input, to float64 rounding).
-        for _ in range(3):
+        # (three steps take 1.2e-5, float32 input, to float64 rounding). A rotation already
+        # orthonormal to rounding is kept bit for bit, so validating a validated pose is the
+        # identity (IKS at a fold move by ~sqrt(ulp) when the pose moves by one ulp).
+        for _ in range(3 if err[k] > IDEMPOTENT_ERR else 0):
             for i in range(3):
                 for j in range(3):
                     G[i, j] = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
