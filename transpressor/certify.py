@@ -1,0 +1,434 @@
+"""Certified singularity-free joint paths under floating point (paper Sect. 4).
+
+A path is piecewise linear in joint space, ``theta(lambda) = q_k + lambda (q_{k+1} - q_k)``
+on segment ``k``, ``lambda`` in ``[0, 1]``, with the float waypoints taken as **exact
+reals**. :func:`certify_path` proves that ``det J`` has no zero on it, or proves a sign
+change (a zero), or says where it got stuck. The proof (full text in ``docs/certify.md``):
+
+*Exact start.* ``det J`` depends only on ``theta2..theta5`` and is ``2 pi``-periodic in each.
+Per segment and joint, ``q_k = 2 pi n + r`` exactly; ``r_hat`` is a float with
+``|r - r_hat| <= delta`` (integer arithmetic with a ``2 pi`` of 1400 fractional bits, so any
+finite float start, up to ``1.8e308``, reduces with ``delta`` of order ``1e-16``). The
+direction ``d = q_{k+1} - q_k`` is formed exactly; ``d_hat`` is its float with
+``|d - d_hat| <= eps``.
+
+*Box.* On ``[m - h, m + h]`` every true angle lies within ``rho_j`` of the evaluated point
+``t_hat_j = fl(r_hat_j + fl(m d_hat_j))``::
+
+    theta_j(lambda) - t_hat_j = (lambda - m) d_hat_j + e_j,   |lambda - m| <= h,
+    |e_j| <= o_j = delta_j + (|m| + h) eps_j + u (|fl(m d_hat_j)| + |t_hat_j|) + 2^-1074,
+    rho_j = h |d_hat_j| + o_j,                                  u = 2^-53.
+
+*Variation.* ``det J = sum_mon c prod(sin/cos)`` (:func:`_monomials`, 7 monomials of at most 4
+trigonometric factors, ``c > 0`` up to sign). A product of unit-bounded ``sin``/``cos`` factors
+moves by at most the sum of its factors' argument changes, and its second derivative along
+``Delta`` is at most ``(sum |Delta_j|)^2``; so for ``Delta = theta - t_hat``::
+
+    |f(theta) - f(t_hat)| <= min( sum_j C_j rho_j ,                       (first order)
+                                  h |grad f(t_hat) . d_hat| + sum_j |d_j f(t_hat)| o_j
+                                  + 1/2 sum_mon |c| (sum_{j in mon} rho_j)^2 )  (second order)
+
+with ``C_j = sum_mon |c| (multiplicity of joint j in mon)``.
+
+*Evaluation error.* The evaluated expressions use only ``+ - *`` on floats and on
+``sin``/``cos`` values with absolute error ``<= tau = 4u`` (two ulps of 1; glibc and
+numpy's are within one ulp, checked against arb in the tests). With at most 16 roundings on
+any monomial's path through the expression tree, ``|f_hat - f(t_hat)| <= E_f = 2^-47 A`` and
+``|g_hat_j - d_j f(t_hat)| <= E_j = 2^-47 C_j`` where ``A = sum |c|``, plus an underflow
+allowance ``2^-1000 max(1, a2, d4, a5)^3``. Every bound is then computed from nonnegative
+floats and multiplied by ``1 + 2^-44``, which dominates its own rounding.
+
+*Acceptance.* An interval is accepted iff ``|f_hat| - E_f - bound > 0``: then ``det J`` keeps
+the sign of ``f_hat`` on it and ``|det J| >= |f_hat| - E_f - bound``. The path is
+certified only when accepted intervals, all of one sign, cover every segment. Two
+accepted pieces (intervals or single points) of opposite signs prove a zero between them
+(intermediate value theorem on the exact real path): ``status="zero"``.
+
+The search subdivides leftmost first, in batches, stops at the first interval that fails
+at the minimum width (``"undecided"`` unless a sign change is proven), and keeps at most
+``max_evaluations`` evaluations (pending intervals never exceed
+``initial + max_evaluations + 2 BATCH``), so every input returns quickly with bounded memory.
+"""
+
+from __future__ import annotations
+
+import functools
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .determinant import bracket
+from .robot import Transpressor
+
+U = 2.0**-53  # unit roundoff of binary64, round to nearest
+TAU = 4 * U  # absolute error of the sin/cos values (numpy/glibc: within 1 ulp <= 2u)
+EVAL_ERR = 2.0**-47  # >= gamma_16 (1 + tau)^4 + (1 + tau)^4 - 1: evaluation error per unit of sum |c|
+UP = 1.0 + 2.0**-44  # inflates a computed nonnegative bound over its own rounding (>= 1 + 2 gamma_60)
+DOWN = 1.0 - 2.0**-51  # shrinks a computed positive difference below the exact one
+TINY = 2.0**-1074  # absolute underflow error of one float multiplication
+MIN_WIDTH = 2.0**-46  # an interval of lambda this short that still fails is where the search stops
+ZERO_TOL = 2.0**-40  # a proven sign change is localised to this width of lambda
+BATCH = 256  # intervals evaluated per step: the leftmost pending ones
+MAX_INITIAL = 4096  # larger starting grids are clamped: a finer start proves nothing more
+DEFAULT_BUDGET = 100_000  # evaluations per path (a few tenths of a second at most)
+_TWO_PI_SHIFT = 1400  # fixed-point bits of the 2 pi used for the exact reduction
+
+
+def _monomials(robot: Transpressor):
+    """``det J = -a2 c3 B`` as monomials ``(|coefficient|, joints of its trig factors)``.
+
+    ``B = d4^2 s3 s5 c2 - a2 d4 s5 c2 + a5 a2 c4^2 c2 + a5 d4 s3 c2 - a5 a2 c2
+    + d4^2 s2 c3 s5 + a5 d4 s2 c3``; every monomial also carries the ``c3`` in front.
+    Joint numbers are 1-based as in the paper (``c4^2`` counts joint 4 twice).
+    """
+    a2, d4, a5 = robot.a2, robot.d4, robot.a5
+    terms = [
+        (d4 * d4, (3, 5, 2)),
+        (a2 * d4, (5, 2)),
+        (a5 * a2, (4, 4, 2)),
+        (a5 * d4, (3, 2)),
+        (a5 * a2, (2,)),
+        (d4 * d4, (2, 3, 5)),
+        (a5 * d4, (2, 3)),
+    ]
+    return [(a2 * c, (3, *j)) for c, j in terms]
+
+
+def lipschitz_bound(robot: Transpressor, dq: np.ndarray, order: int = 1) -> float:
+    """Bound on ``|d^order/dlambda^order det J(q + lambda dq)|`` valid for every ``q``.
+
+    A product of unit-bounded ``sin``/``cos`` factors with rates ``r_j`` has its
+    ``n``-th derivative bounded by ``(sum_j r_j)^n``.
+    """
+    rate = np.abs(np.asarray(dq, dtype=float))
+    return float(sum(c * sum(rate[j - 1] for j in joints) ** order for c, joints in _monomials(robot)))
+
+
+def det_and_gradient(robot: Transpressor, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``det J`` and its partial derivatives in ``theta2..theta5`` at angles ``t`` of shape ``(K, 4)``.
+
+    The operation order is the one the error bound of the module docstring counts (at most
+    11 roundings on any monomial's path): do not reorder.
+    """
+    a2, d4, a5 = robot.a2, robot.d4, robot.a5
+    tt = np.ascontiguousarray(np.asarray(t, dtype=float).T)  # rows contiguous for the kernel
+    c2, c3, c4, c5 = np.cos(tt)
+    s2, s3, s4, s5 = np.sin(tt)
+    b = bracket(c2, s2, c3, s3, c4, s5, a2, d4, a5)  # B = X c2 + Y s2
+    det = -a2 * c3 * b
+    X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
+    Y = d4 * c3 * (s5 * d4 + a5)
+    db2 = -X * s2 + Y * c2
+    db3 = (c3 * d4 * d4 * s5 + a5 * d4 * c3) * c2 - d4 * s3 * (s5 * d4 + a5) * s2
+    db4 = -2.0 * a5 * a2 * c4 * s4 * c2
+    db5 = (s3 * d4 * d4 - a2 * d4) * c5 * c2 + s2 * d4 * d4 * c3 * c5
+    grad = np.empty((len(det), 4))
+    grad[:, 0] = -a2 * c3 * db2
+    grad[:, 1] = -a2 * (-s3 * b + c3 * db3)
+    grad[:, 2] = -a2 * c3 * db4
+    grad[:, 3] = -a2 * c3 * db5
+    return det, grad
+
+
+def _det_along(robot: Transpressor, q0: np.ndarray, dq: np.ndarray, lam: np.ndarray, derivative: bool = False):
+    """``det J(q0 + lam dq)`` for many ``lam`` (the closed form), and its ``lam``-derivative if asked."""
+    q0, dq = np.asarray(q0, dtype=float), np.asarray(dq, dtype=float)
+    t = q0[None, 1:5] + np.asarray(lam, dtype=float)[:, None] * dq[None, 1:5]
+    if not derivative:
+        c, s = np.cos(t), np.sin(t)
+        b = bracket(c[:, 0], s[:, 0], c[:, 1], s[:, 1], c[:, 2], s[:, 3], robot.a2, robot.d4, robot.a5)
+        return -robot.a2 * c[:, 1] * b
+    det, grad = det_and_gradient(robot, t)
+    return det, grad @ dq[1:5]
+
+
+@dataclass(frozen=True)
+class PathCertificate:
+    """Outcome of :func:`certify_path`.
+
+    ``status``: ``"certified"`` (``det J`` has no zero on the path and
+    ``|det J| >= lower_bound`` everywhere), ``"zero"`` (a sign change of ``det J`` is proven:
+    a zero lies in ``bracket``) or ``"undecided"`` (neither proven: ``|det J|`` could not be
+    separated from 0 at ``zero_at`` under floating point, or the evaluation budget ran out
+    there); ``reason`` says which. ``certified`` is ``status == "certified"``.
+    Path parameters ``t`` run over ``[0, 1]``, segments of equal parameter length.
+    ``zero_at`` (``None`` when certified): where the search stopped; ``det J`` is proven
+    nonzero (of one sign) on ``[0, zero_at)``, so for ``"zero"`` the first zero of ``det J``
+    lies in ``[zero_at, bracket[1]]`` and a sign change in ``bracket``.
+    ``min_abs_det`` / ``t_min``: smallest evaluated ``|det J|`` and where (sampled, not proven;
+    when certified the true minimum lies in ``[lower_bound, min_abs_det]`` up to rounding).
+    ``sign``: the certified sign of ``det J`` (0 unless certified).
+    """
+
+    certified: bool
+    lower_bound: float
+    zero_at: float | None
+    min_abs_det: float
+    t_min: float
+    waypoints: np.ndarray = field(repr=False)
+    evaluations: int = 0
+    status: str = "certified"
+    reason: str = ""
+    bracket: tuple[float, float] | None = None
+    sign: int = 0
+
+
+# round(2 pi 2^1400): |_TWO_PI / 2^1400 - 2 pi| <= 2^-1401 (checked against an arb ball in the tests)
+_TWO_PI = int(
+    "6487ed5110b4611a62633145c06e0e68948127044533e63a0105df531d89cd9128a5043cc71a026ef7ca8cd9"
+    "e69d218d98158536f92f8a1ba7f09ab6b6a8e122f242dabb312f3f637a262174d31bf6b585ffae5b7a035bf6"
+    "f71c35fdad44cfd2d74f9208be258ff324943328f6722d9ee1003e5c50b1df82cc6d241b0e2ae9cd348b1fd4"
+    "7e9267afc1b2ae91ee51d6cb0e3179ab1042a95dcf6a9483b84b4b36b3861aa7255e4c0278ba3604650c10c",
+    16,
+)
+
+
+def _reduce(x: float) -> tuple[float, float]:
+    """``(r_hat, delta)``: ``|x - 2 pi n - r_hat| <= delta`` for some integer ``n``, ``|r_hat| <= ~pi``.
+
+    Integer arithmetic on ``x`` (exact) and ``P = 2 pi`` to 1400 fractional bits:
+    ``|n| < 2^1022`` for any finite float, so ``|n| |P - 2 pi| < 2^-379``; ``r_hat`` is the
+    float nearest the exact ``x - n P``, so it adds at most half an ulp.
+    """
+    if abs(x) <= 4.0:  # n = 0: nothing to reduce, exact
+        return x, 0.0
+    P = _TWO_PI
+    num, den = x.as_integer_ratio()  # den is a power of 2 <= 2^1074
+    X = num << (_TWO_PI_SHIFT - (den.bit_length() - 1))  # x 2^K, exact
+    n = (2 * X + P) // (2 * P)  # nearest integer to x / (2 pi)
+    r_hat = (X - n * P) / (1 << _TWO_PI_SHIFT)  # int / int: correctly rounded
+    return r_hat, (U * abs(r_hat) + TINY + 2.0**-379) * UP
+
+
+class _Segment:
+    """One segment prepared for rigorous interval tests (exact start and direction)."""
+
+    def __init__(self, robot: Transpressor, q0: np.ndarray, q1: np.ndarray, consts):
+        self.robot = robot
+        self.C, self.coef, self.M, self.EF, self.EG = consts
+        r = [_reduce(float(x)) for x in q0[1:5]]
+        self.r_hat = np.array([a for a, _ in r])
+        self.delta = np.array([b for _, b in r])
+        self.d_hat = q1[1:5] - q0[1:5]
+        self.abs_d = np.abs(self.d_hat)
+        self.eps = U * self.abs_d  # |d - fl(d)| <= u |fl(d)|: subtraction is exact near underflow
+
+    def test(self, a: np.ndarray, b: np.ndarray):
+        """For intervals ``[a, b]`` of ``lambda``: ``(f_hat, m, ok, point_ok, lower)``.
+
+        ``ok``: ``det J`` has the sign of ``f_hat`` on the whole interval, ``|det J| >= lower``.
+        ``point_ok``: the sign of ``det J`` at the exact path point ``m`` is that of ``f_hat``.
+        """
+        m = 0.5 * (a + b)
+        h = np.maximum(b - m, m - a) * UP
+        p = m[:, None] * self.d_hat[None, :]
+        t = self.r_hat[None, :] + p
+        o = (self.delta + (np.abs(m) + h)[:, None] * self.eps + U * (np.abs(p) + np.abs(t)) + TINY) * UP
+        rho = (h[:, None] * self.abs_d + o) * UP
+        f, g = det_and_gradient(self.robot, t)
+        af, ag = np.abs(f), np.abs(g)
+        first = (rho @ self.C) * UP
+        slope = (np.abs(g @ self.d_hat) + 5 * U * (ag @ self.abs_d) + self.EG @ self.abs_d) * UP
+        lin = ((ag + self.EG) * o).sum(axis=1)
+        second = (h * slope + lin + 0.5 * (((rho @ self.M) ** 2) @ self.coef)) * UP
+        bound = (self.EF + np.minimum(first, second)) * UP
+        lower = (af - bound) * DOWN
+        finite = np.isfinite(f) & np.isfinite(bound)
+        ok = finite & (lower > 0)
+        point = (self.EF + np.minimum((o @ self.C) * UP, (lin + 0.5 * (((o @ self.M) ** 2) @ self.coef)) * UP)) * UP
+        point_ok = finite & ((af - point) * DOWN > 0)
+        return f, m, ok, point_ok, lower
+
+
+@functools.lru_cache(maxsize=64)
+def _constants(robot: Transpressor):
+    """Coefficient data of the bounds: ``C_j``, ``|c|`` per monomial, multiplicities, ``E_f``, ``E_j``."""
+    mons = _monomials(robot)
+    coef = np.array([c for c, _ in mons])
+    M = np.array([[joints.count(j) for j in (2, 3, 4, 5)] for _, joints in mons], dtype=float).T  # (4, 7)
+    C = (M @ coef) * UP
+    underflow = 2.0**-1000 * max(1.0, robot.a2, robot.d4, robot.a5) ** 3
+    EF = (EVAL_ERR * coef.sum() + underflow) * UP
+    EG = (EVAL_ERR * C + underflow) * UP
+    return C, coef, M, EF, EG
+
+
+def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, int, int]:
+    if not isinstance(robot, Transpressor):
+        raise ValueError(f"robot must be a Transpressor, got {type(robot).__name__}")
+    if np.ma.isMaskedArray(waypoints):
+        raise ValueError("waypoints must be a plain array of joint vectors, got a masked array")
+    if np.iscomplexobj(waypoints):
+        raise ValueError("waypoints must be real, got complex values")
+    try:
+        raw = np.asarray(waypoints)
+        W = np.array(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"waypoints must be an (m >= 2, 6) array of real numbers: {exc}") from None
+    reals = raw.dtype.kind in "iuf" or (
+        raw.dtype == object and all(isinstance(x, numbers.Real) and not isinstance(x, bool) for x in raw.ravel())
+    )
+    if not reals:
+        raise ValueError(f"waypoints must hold real numbers, got dtype {raw.dtype}")
+    if W.ndim != 2 or W.shape[1] != 6 or len(W) < 2:
+        hint = " (a single joint vector: stack the two ends, np.stack([q0, q1]))" if W.shape == (6,) else ""
+        raise ValueError(f"waypoints must have shape (m >= 2, 6), got {np.shape(waypoints)}{hint}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError("waypoints contain NaN or infinite values")
+    with np.errstate(over="ignore"):
+        steps = np.diff(W, axis=0)
+    if not np.all(np.isfinite(steps)):
+        raise ValueError("waypoints: a segment's joint difference overflows (|q_{k+1} - q_k| > 1.8e308)")
+    for name, v in (("initial", initial), ("max_evaluations", max_evaluations)):
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+    return W, min(int(initial), MAX_INITIAL), int(max_evaluations)
+
+
+class _Search:
+    """Leftmost-first subdivision over all segments with one record of proven signs.
+
+    A *piece* is a set of path parameters where the sign of ``det J`` is proven: an accepted
+    interval ``[lo, hi]`` or a single point (``lo = hi``). Pieces never contradict each other
+    (each is a proof), so sorted by ``lo`` the first change of sign brackets a zero:
+    ``(left, flip)``; ``sign`` is the sign of the leftmost piece (every piece's sign while
+    no change is known). ``flip`` only moves left as pieces are added.
+    """
+
+    def __init__(self, robot, W, initial, budget):
+        self.robot, self.W, self.initial, self.budget = robot, W, initial, budget
+        self.nseg = len(W) - 1
+        self.consts = _constants(robot)
+        self.sign = 0
+        self.pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.flip: float | None = None  # where the first proven sign change ends
+        self.left = 0.0  # where it starts: the zero lies in (left, flip)
+        self.lower = np.inf
+        self.best = (np.inf, 0.0)
+        self.evals = 0
+
+    def _evidence(self, t_lo, t_pt, t_hi, f, ok, point_ok):
+        """Record the pieces of a batch: intervals ``[t_lo, t_hi]`` with midpoints ``t_pt`` (path ``t``)."""
+        certain = ok | point_ok
+        if not certain.any():
+            return
+        lo = np.where(ok, t_lo, t_pt)[certain]
+        hi = np.where(ok, t_hi, t_pt)[certain]
+        sg = np.sign(f[certain])
+        self.pieces.append((lo, hi, sg))
+        if self.sign == 0:
+            self.sign = int(sg[np.argmin(lo)])
+        if self.flip is None and np.all(sg == self.sign):
+            return  # still one sign everywhere: nothing to locate
+        lo, hi, sg = (np.concatenate(x) for x in zip(*self.pieces))
+        if self.flip is not None:  # only what lies before the known change can move it
+            keep = lo < self.flip
+            lo, hi, sg = lo[keep], hi[keep], sg[keep]
+        order = np.argsort(lo, kind="stable")
+        lo, hi, sg = lo[order], hi[order], sg[order]
+        self.pieces = [(lo, hi, sg)]
+        self.sign = int(sg[0])
+        change = np.flatnonzero(sg[1:] != sg[:-1])
+        if change.size:
+            i = int(change[0]) + 1
+            self.flip, self.left = float(lo[i]), float(hi[:i].max())
+
+    def segment(self, k: int):
+        """Certify segment ``k``: ``None`` when covered, else ``(why, F)`` with the frontier ``F``.
+
+        ``[0, F)`` (in ``lambda``) is then covered by accepted intervals of the sign;
+        ``why`` is ``"located"`` (a proven sign change lies within ``ZERO_TOL`` right of ``F``),
+        ``"stuck"`` (an interval fails at the minimum width) or ``"budget"``.
+        """
+        seg = _Segment(self.robot, self.W[k], self.W[k + 1], self.consts)
+        grid = np.linspace(0.0, 1.0, self.initial + 1)
+        a, b = grid[:-1], grid[1:]
+        to_t = lambda lam: (k + lam) / self.nseg  # noqa: E731
+        while len(a):
+            if self.flip is not None and self.flip - to_t(a[0]) <= ZERO_TOL / self.nseg:
+                return "located", float(a[0])
+            if self.evals >= self.budget:
+                return "budget", float(a[0])
+            K = min(BATCH, len(a), self.budget - self.evals)
+            ba, bb = a[:K], b[:K]
+            f, m, ok, point_ok, lower = seg.test(ba, bb)
+            self.evals += K
+            af = np.abs(f)
+            j = int(np.argmin(af))
+            if af[j] < self.best[0]:
+                self.best = (float(af[j]), float(to_t(m[j])))
+            self._evidence(to_t(ba), to_t(m), to_t(bb), f, ok, point_ok)
+            if ok.any():  # accepted intervals of either sign are proven: never split them
+                self.lower = min(self.lower, float(lower[ok].min()))
+            fail = ~ok
+            rest_a, rest_b = a[K:], b[K:]
+            # A zero is proven before the flip: what lies right of it cannot be the first zero.
+            if self.flip is not None:
+                fail &= to_t(ba) < self.flip
+                keep = to_t(rest_a) < self.flip
+                rest_a, rest_b = rest_a[keep], rest_b[keep]
+            fa, fb = ba[fail], bb[fail]
+            if ((fb - fa <= MIN_WIDTH) | (m[fail] <= fa) | (m[fail] >= fb)).any():
+                return "stuck", float(fa.min())
+            # Few failures (a zero or a tangency being localised): split them finer so that
+            # one batch descends several levels; many failures: bisect.
+            fan = int(min(64, max(2, BATCH // max(len(fa), 1))))
+            pts = np.minimum(fa[:, None] + (fb - fa)[:, None] * (np.arange(fan + 1) / fan), fb[:, None])
+            pts[:, -1] = fb  # children share end points exactly: the cover has no gap
+            a = np.concatenate([pts[:, :-1].ravel(), rest_a])
+            b = np.concatenate([pts[:, 1:].ravel(), rest_b])
+        return None
+
+
+def certify_path(
+    robot: Transpressor, waypoints, initial: int = 64, max_evaluations: int = DEFAULT_BUDGET
+) -> PathCertificate:
+    """Prove that ``det J`` has no zero on the piecewise-linear path through ``waypoints``, or prove one.
+
+    Parameters
+    ----------
+    robot : Transpressor
+    waypoints : array_like, shape ``(m >= 2, 6)``
+        Joint vectors (DH, radians, not wrapped: a segment moves by exactly the difference
+        of its ends, so pick the ``2 pi`` lifts you mean). The float values are the exact
+        path: any finite magnitude is handled without loss (exact reduction modulo ``2 pi``).
+    initial : int
+        Starting subintervals per segment (``>= 1``; values above 4096 are clamped).
+    max_evaluations : int
+        Work budget: evaluations of ``det J`` over the whole path; pending intervals are
+        bounded by it too. When it runs out the result is ``"undecided"``.
+
+    Returns
+    -------
+    PathCertificate
+        ``status`` ``"certified"`` / ``"zero"`` / ``"undecided"``; see the module docstring
+        for the theorem behind it and its floating-point error model.
+    """
+    W, initial, budget = _validate(robot, waypoints, initial, max_evaluations)
+    S = _Search(robot, W, initial, budget)
+    stop = None
+    for k in range(S.nseg):
+        stop = S.segment(k)
+        if stop is not None or S.flip is not None:
+            break
+    common = dict(min_abs_det=S.best[0], t_min=S.best[1], waypoints=W, evaluations=S.evals)
+    if stop is None and S.flip is None:
+        return PathCertificate(True, float(S.lower), None, status="certified", reason="covered", sign=S.sign, **common)
+    where = (k + stop[1]) / S.nseg if stop is not None else (k + 1) / S.nseg
+    if S.flip is not None:
+        lo = S.left
+        at = min(where, S.flip)
+        why = (
+            f"det J changes sign: proven {S.sign:+d} at t = {lo:.17g} and {-S.sign:+d} at t = {S.flip:.17g};"
+            f" the first zero lies in [{at:.17g}, {S.flip:.17g}]"
+        )
+        return PathCertificate(False, 0.0, at, status="zero", reason=why, bracket=(lo, S.flip), **common)
+    if stop[0] == "budget":
+        why = f"evaluation budget ({budget}) exhausted: no zero on [0, {where:.17g}), undecided beyond"
+    else:
+        why = (
+            f"no zero on [0, {where:.17g}); just after it |det J| is not separable from 0 under floating point"
+            f" (interval of width <= {MIN_WIDTH:.3g} in the segment parameter)"
+        )
+    return PathCertificate(False, 0.0, where, status="undecided", reason=why, **common)
