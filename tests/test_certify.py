@@ -12,7 +12,7 @@ from flint import arb, ctx
 from scipy.optimize import brentq
 
 from transpressor import Transpressor
-from transpressor.certify import TAU, _reduce, _TWO_PI, _TWO_PI_SHIFT
+from transpressor.certify import TAU, _constants, _reduce, _TWO_PI, _TWO_PI_SHIFT, det_and_gradient
 from transpressor.paths import certify_path
 
 R = Transpressor()
@@ -77,6 +77,59 @@ def test_numpy_sin_cos_meet_the_error_model():
         for xi, si, ci in zip(x, s, c)
     )
     assert worst <= TAU / 2  # the model leaves at least a factor 2 of slack
+
+
+def _numpy_tree(robot, t):
+    """The expression trees the proof counts, evaluated by numpy (no fused or reordered operations)."""
+    a2, d4, a5 = robot.a2, robot.d4, robot.a5
+    c2, c3, c4, c5 = np.cos(t.T)
+    s2, s3, s4, s5 = np.sin(t.T)
+    b = ((s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
+    X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
+    Y = d4 * c3 * (s5 * d4 + a5)
+    db2 = -X * s2 + Y * c2
+    db3 = (c3 * d4 * d4 * s5 + a5 * d4 * c3) * c2 - d4 * s3 * (s5 * d4 + a5) * s2
+    db4 = -2.0 * a5 * a2 * c4 * s4 * c2
+    db5 = (s3 * d4 * d4 - a2 * d4) * c5 * c2 + s2 * d4 * d4 * c3 * c5
+    return np.stack([-a2 * c3 * b, -a2 * c3 * db2, -a2 * (-s3 * b + c3 * db3), -a2 * c3 * db4, -a2 * c3 * db5])
+
+
+def test_compiled_evaluation_performs_exactly_the_counted_operations():
+    """Bitwise equal to numpy's evaluation of the same trees: no FMA contraction or reordering."""
+    rng = np.random.default_rng(7)
+    for robot in (R, Transpressor(a2=3.1, d4=1.7, a5=0.45), Transpressor(a2=0.7, d4=2.9, a5=1.3)):
+        t = rng.uniform(-4, 4, (5000, 4))
+        f, g = det_and_gradient(robot, t)
+        ref = _numpy_tree(robot, t)
+        assert np.array_equal(f, ref[0]) and np.array_equal(g, ref[1:].T)
+
+
+def test_evaluation_error_stays_within_the_bound_of_lemma_4():
+    """|f_hat - det J(t)| <= E_f and |g_hat_j - d_j det J(t)| <= E_j at the float point t, with arb."""
+    ctx.prec = 200
+    rng = np.random.default_rng(8)
+    for robot in (R, Transpressor(a2=3.1, d4=1.7, a5=0.45)):
+        _, _, _, EF, EG = _constants(robot)
+        t = rng.uniform(-4, 4, (300, 4))
+        t[:100, 1] = np.pi / 2 + rng.normal(scale=1e-9, size=100)  # near c3 = 0: heavy cancellation
+        f, g = det_and_gradient(robot, t)
+        a2, d4, a5 = arb(robot.a2), arb(robot.d4), arb(robot.a5)
+        for i, row in enumerate(t):
+            th = [arb(float(x)) for x in row]
+            c2, c3, c4, c5 = (x.cos() for x in th)
+            s2, s3, s4, s5 = (x.sin() for x in th)
+            b = ((s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)) * c2 + s2 * d4 * c3 * (s5 * d4 + a5)
+            X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
+            Y = d4 * c3 * (s5 * d4 + a5)
+            exact = [
+                -a2 * c3 * b,
+                -a2 * c3 * (-X * s2 + Y * c2),
+                -a2 * (-s3 * b + c3 * ((c3 * d4 * d4 * s5 + a5 * d4 * c3) * c2 - d4 * s3 * (s5 * d4 + a5) * s2)),
+                -a2 * c3 * (-2 * a5 * a2 * c4 * s4 * c2),
+                -a2 * c3 * ((s3 * d4 * d4 - a2 * d4) * c5 * c2 + s2 * d4 * d4 * c3 * c5),
+            ]
+            for val, ex, bound in zip([f[i], *g[i]], exact, [EF, *EG]):
+                assert abs(arb(float(val)) - ex) <= bound
 
 
 # ------------------------------------------------------------------ defect 1: large joint values

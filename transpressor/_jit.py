@@ -18,7 +18,7 @@ _PKG = Path(__file__).resolve().parent
 
 # Every module that defines or calls compiled kernels; editing anything else (CLI, viewer,
 # analysis on top) keeps the cache.
-_KERNEL_SOURCES = ("_jit.py", "dh.py", "determinant.py", "poses.py", "ik")
+_KERNEL_SOURCES = ("_jit.py", "dh.py", "determinant.py", "poses.py", "certify.py", "ik")
 
 
 def _source_hash() -> str:

@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._jit import njit
 from .determinant import bracket
 from .robot import Transpressor
 
@@ -105,30 +106,107 @@ def lipschitz_bound(robot: Transpressor, dq: np.ndarray, order: int = 1) -> floa
     return float(sum(c * sum(rate[j - 1] for j in joints) ** order for c, joints in _monomials(robot)))
 
 
-def det_and_gradient(robot: Transpressor, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``det J`` and its partial derivatives in ``theta2..theta5`` at angles ``t`` of shape ``(K, 4)``.
+@njit(cache=True)
+def _det_grad(c2, s2, c3, s3, c4, s4, c5, s5, a2, d4, a5):
+    """``(det J, d/dtheta2, .., d/dtheta5)`` from the sines and cosines (scalars).
 
-    The operation order is the one the error bound of the module docstring counts (at most
-    11 roundings on any monomial's path): do not reorder.
+    The operation order is the one the error bound counts (at most 11 roundings on any
+    monomial's path through the expression tree): do not reorder.
     """
-    a2, d4, a5 = robot.a2, robot.d4, robot.a5
-    tt = np.ascontiguousarray(np.asarray(t, dtype=float).T)  # rows contiguous for the kernel
-    c2, c3, c4, c5 = np.cos(tt)
-    s2, s3, s4, s5 = np.sin(tt)
     b = bracket(c2, s2, c3, s3, c4, s5, a2, d4, a5)  # B = X c2 + Y s2
-    det = -a2 * c3 * b
     X = (s3 * d4 * d4 - a2 * d4) * s5 + a5 * (a2 * c4 * c4 + d4 * s3 - a2)
     Y = d4 * c3 * (s5 * d4 + a5)
     db2 = -X * s2 + Y * c2
     db3 = (c3 * d4 * d4 * s5 + a5 * d4 * c3) * c2 - d4 * s3 * (s5 * d4 + a5) * s2
     db4 = -2.0 * a5 * a2 * c4 * s4 * c2
     db5 = (s3 * d4 * d4 - a2 * d4) * c5 * c2 + s2 * d4 * d4 * c3 * c5
-    grad = np.empty((len(det), 4))
-    grad[:, 0] = -a2 * c3 * db2
-    grad[:, 1] = -a2 * (-s3 * b + c3 * db3)
-    grad[:, 2] = -a2 * c3 * db4
-    grad[:, 3] = -a2 * c3 * db5
+    return (
+        -a2 * c3 * b,
+        -a2 * c3 * db2,
+        -a2 * (-s3 * b + c3 * db3),
+        -a2 * c3 * db4,
+        -a2 * c3 * db5,
+    )
+
+
+@njit(cache=True)
+def _det_grad_batch(c, s, a2, d4, a5):
+    n = c.shape[0]
+    det = np.empty(n)
+    grad = np.empty((n, 4))
+    for i in range(n):
+        det[i], grad[i, 0], grad[i, 1], grad[i, 2], grad[i, 3] = _det_grad(
+            c[i, 0], s[i, 0], c[i, 1], s[i, 1], c[i, 2], s[i, 2], c[i, 3], s[i, 3], a2, d4, a5
+        )
     return det, grad
+
+
+def det_and_gradient(robot: Transpressor, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``det J`` and its partial derivatives in ``theta2..theta5`` at angles ``t`` of shape ``(K, 4)``."""
+    t = np.ascontiguousarray(t, dtype=float)
+    return _det_grad_batch(np.cos(t), np.sin(t), robot.a2, robot.d4, robot.a5)
+
+
+@njit(cache=True)
+def _interval_kernel(a, b, m, t, c, s, delta, d_hat, eps, C, coef, M, EF, EG, a2, d4, a5):
+    """The acceptance test of the module docstring for each interval ``[a_i, b_i]`` (scalar loop).
+
+    ``m = fl((a + b) / 2)``, ``t = fl(r_hat + fl(m d_hat))`` and ``c, s`` its cosines and sines
+    come from numpy (the sin/cos the error model is checked for). Returns
+    ``(f_hat, ok, point_ok, lower)``.
+    """
+    n = a.shape[0]
+    f = np.empty(n)
+    ok = np.zeros(n, dtype=np.bool_)
+    point_ok = np.zeros(n, dtype=np.bool_)
+    lower = np.empty(n)
+    o = np.empty(4)
+    rho = np.empty(4)
+    g = np.empty(4)
+    for i in range(n):
+        mi = m[i]
+        h = max(b[i] - mi, mi - a[i]) * UP
+        for j in range(4):
+            o[j] = (delta[j] + (abs(mi) + h) * eps[j] + U * (abs(mi * d_hat[j]) + abs(t[i, j])) + TINY) * UP
+            rho[j] = (h * abs(d_hat[j]) + o[j]) * UP
+        fi, g[0], g[1], g[2], g[3] = _det_grad(
+            c[i, 0], s[i, 0], c[i, 1], s[i, 1], c[i, 2], s[i, 2], c[i, 3], s[i, 3], a2, d4, a5
+        )
+        first = 0.0
+        point1 = 0.0
+        dot = 0.0
+        gd = 0.0
+        egd = 0.0
+        lin = 0.0
+        for j in range(4):
+            first += rho[j] * C[j]
+            point1 += o[j] * C[j]
+            dot += g[j] * d_hat[j]
+            gd += abs(g[j]) * abs(d_hat[j])
+            egd += EG[j] * abs(d_hat[j])
+            lin += (abs(g[j]) + EG[j]) * o[j]
+        rem = 0.0
+        rem0 = 0.0
+        for k in range(coef.shape[0]):
+            sr = 0.0
+            so = 0.0
+            for j in range(4):
+                sr += M[j, k] * rho[j]
+                so += M[j, k] * o[j]
+            rem += coef[k] * sr * sr
+            rem0 += coef[k] * so * so
+        first *= UP
+        slope = (abs(dot) + 5 * U * gd + egd) * UP
+        second = (h * slope + lin + 0.5 * rem) * UP
+        bound = (EF + min(first, second)) * UP
+        point = (EF + min(point1 * UP, (lin + 0.5 * rem0) * UP)) * UP
+        af = abs(fi)
+        finite = np.isfinite(fi) and np.isfinite(bound)
+        f[i] = fi
+        lower[i] = (af - bound) * DOWN
+        ok[i] = finite and lower[i] > 0
+        point_ok[i] = finite and (af - point) * DOWN > 0
+    return f, ok, point_ok, lower
 
 
 def _det_along(robot: Transpressor, q0: np.ndarray, dq: np.ndarray, lam: np.ndarray, derivative: bool = False):
@@ -221,23 +299,12 @@ class _Segment:
         ``point_ok``: the sign of ``det J`` at the exact path point ``m`` is that of ``f_hat``.
         """
         m = 0.5 * (a + b)
-        h = np.maximum(b - m, m - a) * UP
-        p = m[:, None] * self.d_hat[None, :]
-        t = self.r_hat[None, :] + p
-        o = (self.delta + (np.abs(m) + h)[:, None] * self.eps + U * (np.abs(p) + np.abs(t)) + TINY) * UP
-        rho = (h[:, None] * self.abs_d + o) * UP
-        f, g = det_and_gradient(self.robot, t)
-        af, ag = np.abs(f), np.abs(g)
-        first = (rho @ self.C) * UP
-        slope = (np.abs(g @ self.d_hat) + 5 * U * (ag @ self.abs_d) + self.EG @ self.abs_d) * UP
-        lin = ((ag + self.EG) * o).sum(axis=1)
-        second = (h * slope + lin + 0.5 * (((rho @ self.M) ** 2) @ self.coef)) * UP
-        bound = (self.EF + np.minimum(first, second)) * UP
-        lower = (af - bound) * DOWN
-        finite = np.isfinite(f) & np.isfinite(bound)
-        ok = finite & (lower > 0)
-        point = (self.EF + np.minimum((o @ self.C) * UP, (lin + 0.5 * (((o @ self.M) ** 2) @ self.coef)) * UP)) * UP
-        point_ok = finite & ((af - point) * DOWN > 0)
+        t = self.r_hat[None, :] + m[:, None] * self.d_hat[None, :]
+        c, sn = np.cos(t), np.sin(t)
+        r = self.robot
+        f, ok, point_ok, lower = _interval_kernel(
+            a, b, m, t, c, sn, self.delta, self.d_hat, self.eps, self.C, self.coef, self.M, self.EF, self.EG, r.a2, r.d4, r.a5
+        )
         return f, m, ok, point_ok, lower
 
 
