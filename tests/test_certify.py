@@ -203,8 +203,8 @@ def _random_certified(rng, count, shifts):
 def test_arb_confirms_sign_and_lower_bound_of_certified_paths():
     rng = np.random.default_rng(5)
     ctx.prec = 200  # |q| <= 1e12 here: 200 bits leave > 150 bits for the angles
-    lam = np.linspace(0, 1, 301)
-    for W, cert in _random_certified(rng, 16, [(0, 0), (3, 6), (6, 9), (9, 12)]):
+    lam = np.linspace(0, 1, 1001)
+    for W, cert in _random_certified(rng, 24, [(0, 0), (3, 6), (6, 9), (9, 12)]):
         for x in lam:
             v = arb_det(R, W[0], W[1], x)
             assert arb_sign(v) == cert.sign
