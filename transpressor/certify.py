@@ -36,7 +36,9 @@ numpy's are within one ulp, checked against arb in the tests). With at most 16 r
 any monomial's path through the expression tree, ``|f_hat - f(t_hat)| <= E_f = 2^-47 A`` and
 ``|g_hat_j - d_j f(t_hat)| <= E_j = 2^-47 C_j`` where ``A = sum |c|``, plus an underflow
 allowance ``2^-1000 max(1, a2, d4, a5)^3``. Every bound is then computed from nonnegative
-floats and multiplied by ``1 + 2^-44``, which dominates its own rounding.
+floats and multiplied by ``1 + 2^-44``, which dominates its own rounding. The compiled
+kernels perform exactly these operations (bitwise equal to numpy's evaluation of the same
+trees, checked in the tests: no fused multiply-add, no reordering).
 
 *Acceptance.* An interval is accepted iff ``|f_hat| - E_f - bound > 0``: then ``det J`` keeps
 the sign of ``f_hat`` on it and ``|det J| >= |f_hat| - E_f - bound``. The path is
