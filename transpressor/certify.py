@@ -358,11 +358,12 @@ def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, i
 class _Search:
     """Leftmost-first subdivision over all segments with one record of proven signs.
 
-    A *piece* is a set of path parameters where the sign of ``det J`` is proven: an accepted
-    interval ``[lo, hi]`` or a single point (``lo = hi``). Pieces never contradict each other
-    (each is a proof), so sorted by ``lo`` the first change of sign brackets a zero:
-    ``(left, flip)``; ``sign`` is the sign of the leftmost piece (every piece's sign while
-    no change is known). ``flip`` only moves left as pieces are added.
+    A *piece* is a set of path points where the sign of ``det J`` is proven: an accepted
+    interval ``[lo, hi]`` or a single point (``lo = hi``), positions exact as (segment,
+    ``lambda``). Pieces never contradict each other (each is a proof), so sorted by position
+    the first change of sign brackets a zero: ``(left, flip)``; ``sign`` is the sign of the
+    leftmost piece (every piece's sign while no change is known). ``flip`` only moves left
+    as pieces are added, and always lies in the segment being searched.
     """
 
     def __init__(self, robot, W, initial, budget):
@@ -370,38 +371,44 @@ class _Search:
         self.nseg = len(W) - 1
         self.consts = _constants(robot)
         self.sign = 0
-        self.pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self.flip: float | None = None  # where the first proven sign change ends
-        self.left = 0.0  # where it starts: the zero lies in (left, flip)
+        self.pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.flip: tuple[int, float] | None = None  # (segment, lambda) where the first proven change ends
+        self.left = (0, 0.0)  # where it starts: a zero lies strictly between
         self.lower = np.inf
         self.best = (np.inf, 0.0)
         self.evals = 0
 
-    def _evidence(self, t_lo, t_pt, t_hi, f, ok, point_ok):
-        """Record the pieces of a batch: intervals ``[t_lo, t_hi]`` with midpoints ``t_pt`` (path ``t``)."""
+    def t(self, pos: tuple[int, float]) -> float:
+        """Path parameter of a (segment, ``lambda``) position (rounded to a float)."""
+        return (pos[0] + pos[1]) / self.nseg
+
+    def _evidence(self, k, lam_lo, lam_pt, lam_hi, f, ok, point_ok):
+        """Record the pieces of a batch of segment ``k``: intervals ``[lam_lo, lam_hi]``, midpoints ``lam_pt``."""
         certain = ok | point_ok
         if not certain.any():
             return
-        lo = np.where(ok, t_lo, t_pt)[certain]
-        hi = np.where(ok, t_hi, t_pt)[certain]
+        lo = np.where(ok, lam_lo, lam_pt)[certain]
+        hi = np.where(ok, lam_hi, lam_pt)[certain]
         sg = np.sign(f[certain])
-        self.pieces.append((lo, hi, sg))
+        self.pieces.append((np.full(len(lo), k), lo, hi, sg))
         if self.sign == 0:
             self.sign = int(sg[np.argmin(lo)])
         if self.flip is None and np.all(sg == self.sign):
             return  # still one sign everywhere: nothing to locate
-        lo, hi, sg = (np.concatenate(x) for x in zip(*self.pieces))
+        seg, lo, hi, sg = (np.concatenate(x) for x in zip(*self.pieces))
         if self.flip is not None:  # only what lies before the known change can move it
-            keep = lo < self.flip
-            lo, hi, sg = lo[keep], hi[keep], sg[keep]
-        order = np.argsort(lo, kind="stable")
-        lo, hi, sg = lo[order], hi[order], sg[order]
-        self.pieces = [(lo, hi, sg)]
+            fk, fl = self.flip
+            keep = (seg < fk) | ((seg == fk) & (lo < fl))
+            seg, lo, hi, sg = seg[keep], lo[keep], hi[keep], sg[keep]
+        order = np.lexsort((lo, seg))
+        seg, lo, hi, sg = seg[order], lo[order], hi[order], sg[order]
+        self.pieces = [(seg, lo, hi, sg)]
         self.sign = int(sg[0])
         change = np.flatnonzero(sg[1:] != sg[:-1])
         if change.size:
             i = int(change[0]) + 1
-            self.flip, self.left = float(lo[i]), float(hi[:i].max())
+            j = int(np.lexsort((hi[:i], seg[:i]))[-1])  # the rightmost point proven before the change
+            self.flip, self.left = (int(seg[i]), float(lo[i])), (int(seg[j]), float(hi[j]))
 
     def segment(self, k: int):
         """Certify segment ``k``: ``None`` when covered, else ``(why, F)`` with the frontier ``F``.
@@ -413,9 +420,8 @@ class _Search:
         seg = _Segment(self.robot, self.W[k], self.W[k + 1], self.consts)
         grid = np.linspace(0.0, 1.0, self.initial + 1)
         a, b = grid[:-1], grid[1:]
-        to_t = lambda lam: (k + lam) / self.nseg  # noqa: E731
         while len(a):
-            if self.flip is not None and self.flip - to_t(a[0]) <= ZERO_TOL / self.nseg:
+            if self.flip is not None and self.flip[1] - a[0] <= ZERO_TOL:
                 return "located", float(a[0])
             if self.evals >= self.budget:
                 return "budget", float(a[0])
@@ -426,16 +432,17 @@ class _Search:
             af = np.abs(f)
             j = int(np.argmin(af))
             if af[j] < self.best[0]:
-                self.best = (float(af[j]), float(to_t(m[j])))
-            self._evidence(to_t(ba), to_t(m), to_t(bb), f, ok, point_ok)
+                self.best = (float(af[j]), self.t((k, float(m[j]))))
+            self._evidence(k, ba, m, bb, f, ok, point_ok)
             if ok.any():  # accepted intervals of either sign are proven: never split them
                 self.lower = min(self.lower, float(lower[ok].min()))
             fail = ~ok
             rest_a, rest_b = a[K:], b[K:]
-            # A zero is proven before the flip: what lies right of it cannot be the first zero.
+            # A zero is proven before the flip (in this segment): what lies right of it
+            # cannot be the first zero.
             if self.flip is not None:
-                fail &= to_t(ba) < self.flip
-                keep = to_t(rest_a) < self.flip
+                fail &= ba < self.flip[1]
+                keep = rest_a < self.flip[1]
                 rest_a, rest_b = rest_a[keep], rest_b[keep]
             fa, fb = ba[fail], bb[fail]
             if ((fb - fa <= MIN_WIDTH) | (m[fail] <= fa) | (m[fail] >= fb)).any():
@@ -484,15 +491,15 @@ def certify_path(
     common = dict(min_abs_det=S.best[0], t_min=S.best[1], waypoints=W, evaluations=S.evals)
     if stop is None and S.flip is None:
         return PathCertificate(True, float(S.lower), None, status="certified", reason="covered", sign=S.sign, **common)
-    where = (k + stop[1]) / S.nseg if stop is not None else (k + 1) / S.nseg
+    where = S.t((k, stop[1])) if stop is not None else S.t((k, 1.0))
     if S.flip is not None:
-        lo = S.left
-        at = min(where, S.flip)
+        lo, hi = S.t(S.left), S.t(S.flip)
+        at = min(where, hi)
         why = (
-            f"det J changes sign: proven {S.sign:+d} at t = {lo:.17g} and {-S.sign:+d} at t = {S.flip:.17g};"
-            f" the first zero lies in [{at:.17g}, {S.flip:.17g}]"
+            f"det J changes sign: proven {S.sign:+d} at t = {lo:.17g} and {-S.sign:+d} at t = {hi:.17g};"
+            f" the first zero lies in [{at:.17g}, {hi:.17g}]"
         )
-        return PathCertificate(False, 0.0, at, status="zero", reason=why, bracket=(lo, S.flip), **common)
+        return PathCertificate(False, 0.0, at, status="zero", reason=why, bracket=(lo, hi), **common)
     if stop[0] == "budget":
         why = f"evaluation budget ({budget}) exhausted: no zero on [0, {where:.17g}), undecided beyond"
     else:
