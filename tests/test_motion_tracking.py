@@ -1,0 +1,149 @@
+"""Branch tracking: complete IKS sets at every sample, folds located by bisection, joint limits."""
+
+import json
+
+import numpy as np
+import pytest
+
+from motion_cases import Q_8_TO_4, Q_8_TO_12, ROBOT, bisect_count, move, wrapped, zaxis_move
+from transpressor.motion import ASPECTS, track
+from transpressor.singularity import aspect_class
+
+
+@pytest.fixture(scope="module")
+def t84():
+    return track(ROBOT, move(Q_8_TO_4), samples=21, certify=False)
+
+
+@pytest.fixture(scope="module")
+def t812():
+    return track(ROBOT, move(Q_8_TO_12), samples=21, certify=False)
+
+
+def _pose_error(robot, path, s, q):
+    T = robot.fk(q)
+    X = path.poses(s)
+    return np.linalg.norm(T[:, :3, 3] - X[:, :3, 3], axis=1) + np.linalg.norm(T[:, :3, :3] - X[:, :3, :3], axis=(1, 2))
+
+
+@pytest.mark.parametrize("name", ["t84", "t812"])
+def test_samples_reproduce_the_path_and_hold_the_exact_sets(name, request):
+    T = request.getfixturevalue(name)
+    path = T.path
+    for b in T.branches:
+        assert _pose_error(ROBOT, path, b.s, b.q).max() <= 1e-10
+        assert np.abs(np.diff(b.q, axis=0)).max() <= 0.05 + 1e-12  # small steps (max_step)
+        assert np.all(np.diff(b.s) > 0)
+    for s in T.s:
+        held = np.array([wrapped(b.at(s)) for b in T.branches if (b.s == s).any()]).reshape(-1, 6)
+        exact = ROBOT.ik(path.poses(s)[0], method="exact").q
+        assert len(held) == len(exact), s
+        d = np.abs(wrapped(held[:, None, :] - exact[None, :, :])).max(axis=2)
+        assert (d.min(axis=1) < 1e-9).all() and (d.min(axis=0) < 1e-9).all(), s
+
+
+@pytest.mark.parametrize("name", ["t84", "t812"])
+def test_aspect_constant_along_each_branch(name, request):
+    T = request.getfixturevalue(name)
+    for b in T.branches:
+        cls = aspect_class(ROBOT, b.q)
+        regular = cls[(cls != 0).all(axis=1)]
+        assert len(regular) and (regular == ASPECTS[b.aspect]).all()
+
+
+def _check_folds(T, kind):
+    path = T.path
+    counts = T.counts
+    changes = np.flatnonzero(counts[1:] != counts[:-1])
+    assert len(changes) >= 1
+    for k in changes:  # every count change is a fold bracket of width <= 1e-9
+        assert T.s[k + 1] - T.s[k] <= 1e-9
+        folds = [f for f in T.folds if f.bracket == (T.s[k], T.s[k + 1])]
+        assert 2 * len(folds) == abs(int(counts[k + 1]) - int(counts[k]))
+        s_ref = bisect_count(ROBOT, path, T.s[k] - 1e-6, T.s[k + 1] + 1e-6)
+        for f in folds:
+            assert f.kind == kind and abs(f.s - s_ref) <= 2e-9
+            i, j = f.branches
+            bi, bj = T.branches[i], T.branches[j]
+            qi, qj = (bi.q[-1], bj.q[-1]) if kind == "merge" else (bi.q[0], bj.q[0])
+            assert np.abs(wrapped(qi - qj)).max() < 1e-3  # the merging branches meet
+            for b, q in ((bi, qi), (bj, qj)):
+                assert (b.end if kind == "merge" else b.start) == "fold"
+                det = np.abs(ROBOT.det_jacobian(b.q))
+                assert abs(ROBOT.det_jacobian(q)) < 1e-3 * det.max()  # |det J| -> 0 at the fold
+            assert bi.aspect != bj.aspect  # a fold is a meeting across the singular set
+
+
+def test_folds_8_to_4(t84):
+    assert T_counts(t84) == {8, 4}
+    _check_folds(t84, "merge")
+    ends = [b.end for b in t84.branches]
+    assert ends.count("fold") == 4 and ends.count("path_end") == 4
+
+
+def test_folds_8_to_12(t812):
+    assert T_counts(t812) == {8, 12}
+    _check_folds(t812, "birth")
+    assert [b.start for b in t812.branches].count("fold") == 4
+
+
+def T_counts(T):
+    return set(int(c) for c in T.counts)
+
+
+def test_zaxis_through_the_16_8_border():
+    """Paper's z1 axis family: 16 IKS up to p_Ez = 4.5, then 8; 8 branches end there."""
+    T = track(ROBOT, zaxis_move(4.3, 4.7), samples=11, certify=False)
+    assert T_counts(T) == {16, 8}
+    ended = [b for b in T.branches if b.end == "fold"]
+    assert len(ended) == 8
+    for b in ended:
+        z = T.path.poses(b.s_end)[0][2, 3]
+        assert abs(z - 4.5) < 1e-8
+        assert abs(ROBOT.det_jacobian(b.q[-1])) < 1e-3 * np.abs(ROBOT.det_jacobian(b.q)).max()
+
+
+def test_json_shape(t84):
+    d = json.loads(json.dumps(t84.to_dict()))
+    assert set(d) == {"s", "branches", "folds"}
+    assert d["s"] == sorted(d["s"])
+    for b in d["branches"]:
+        assert set(b) == {"aspect", "s", "q", "start", "end", "certified"}
+        assert b["aspect"] in range(4) and len(b["q"]) == len(b["s"]) and all(len(r) == 6 for r in b["q"])
+        inside = [s for s in d["s"] if b["s"][0] <= s <= b["s"][-1]]
+        assert b["s"] == inside  # every global sample inside its interval, plus its end points
+    for f in d["folds"]:
+        assert set(f) == {"s", "branches"} and len(f["branches"]) == 2
+
+
+def test_joint_limit_ends_a_branch():
+    path = move(Q_8_TO_4)
+    free = track(ROBOT, path, samples=11, certify=False)
+    b = free.branches[0]
+    mid = 0.5 * (b.q[0, 0] + b.q[-1, 0])  # a limit on joint 1 that this branch crosses
+    lim = np.tile([-2 * np.pi, 2 * np.pi], (6, 1))
+    if b.q[-1, 0] > b.q[0, 0]:
+        lim[0, 1] = mid
+    else:
+        lim[0, 0] = mid
+    T = track(ROBOT, path, samples=11, certify=False, limits=lim)
+    hit = [x for x in T.branches if x.end == "joint_limit"]
+    assert hit
+    for x in hit:
+        assert np.all((x.q >= lim[:, 0]) & (x.q <= lim[:, 1]))
+        assert abs(x.q[-1, 0] - mid) < 1e-6  # located at the limit
+
+
+def test_lifts_are_continuous(t84):
+    for b in t84.branches:
+        assert np.abs(np.diff(b.q, axis=0)).max() < 0.1  # no 2 pi wrap inside a branch
+
+
+def test_bad_input():
+    path = move(Q_8_TO_4)
+    with pytest.raises(ValueError, match="samples"):
+        track(ROBOT, path, samples=1)
+    with pytest.raises(ValueError, match="limits"):
+        track(ROBOT, path, limits=[[1, 0]] * 6)
+    with pytest.raises(ValueError, match="path"):
+        track(ROBOT, np.eye(4))
