@@ -129,3 +129,17 @@ class Transpressor:
         for i, (d, a, al) in enumerate(self.table[:, :3], start=1):
             rows.append(f"  {i} | {d:8.4f} | {a:8.4f} | {al:+8.4f}")
         return "\n".join(rows)
+
+    # ----------------------------------------------------------------- motion along tool paths
+    def track(self, path, **options):
+        """Every IKS branch along a tool path; see :func:`transpressor.motion.track`."""
+        from .motion import track
+
+        return track(self, path, **options)
+
+    def plan(self, path, start="any", **options):
+        """A joint trajectory along a tool path, with certified changes of solution where a
+        branch ends; see :func:`transpressor.motion.plan`."""
+        from .motion import plan
+
+        return plan(self, path, start=start, **options)

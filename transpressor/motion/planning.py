@@ -155,7 +155,7 @@ def _switch_points(T: Tracking, i: int, s_cur: float, safe_fraction: float, trie
     return picks
 
 
-def _reconfiguration(robot, T: Tracking, q_from, q_to, rest):
+def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True):
     """A certified joint path from ``q_from`` to a lift ``q_to + shift`` such that the path and the
     branch after it (``rest + shift``) stay inside the limits; ``(PathResult, shift)`` or ``None``.
 
@@ -181,10 +181,12 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest):
         cert = certify_path(robot, np.stack([q_from, lift]))
         if cert.certified:
             return PathResult("certified", "linear path", cert), shift
+    if not search:
+        return None
     # one intermediate waypoint, the midpoint moved along one joint (the paper's adjustment, any joint)
-    for lift, shift in inside[:4]:
+    for lift, shift in inside[:2]:
         mid = 0.5 * (q_from + lift)
-        for amount in (0.25, -0.25, 0.5, -0.5, 1.0, -1.0):
+        for amount in (0.5, -0.5, 1.0, -1.0):
             for jnt in range(6):
                 w = mid.copy()
                 w[jnt] += amount
@@ -217,6 +219,7 @@ def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float
         # candidates: the same aspect, alive at the stop sample, and going on past this branch's end
         best = None
         tried = []
+        searched: set[int] = set()  # the waypoint search runs once per target branch (it is slow)
         for k in _switch_points(T, i, s_cur, safe_fraction, tries):
             s_r = float(br.s[k])
             q_from = br.q[k] + shift
@@ -225,7 +228,8 @@ def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float
                 if j == i or other.aspect != br.aspect or other.s_end <= s_f:
                     continue
                 q_to = other.at(s_r)
-                found = _reconfiguration(robot, T, q_from, q_to, other.q[other.s >= s_r])
+                found = _reconfiguration(robot, T, q_from, q_to, other.q[other.s >= s_r], j not in searched)
+                searched.add(j)
                 tried.append((s_r, j, "certified" if found else "not found within the limits"))
                 if found is None:
                     continue
@@ -270,8 +274,9 @@ def plan(
 
     Parameters
     ----------
-    start : ``"any"`` (every branch starting at ``s = 0``; the feasible plan of least cost is
-        returned) or a joint vector ``q0`` (6,), an IKS of the start pose (any ``2 pi`` lift;
+    start : ``"any"`` (every branch starting at ``s = 0``: the least-cost plan among the
+        branches that reach ``s = 1`` without a change of solution if there are any, else the
+        least-cost feasible plan) or a joint vector ``q0`` (6,), an IKS of the start pose (any ``2 pi`` lift;
         the plan starts at ``q0`` as given).
     objective : ``"joint_distance"``: total joint-space length of the trajectory (radians).
     tracking : a :func:`~.tracking.track` result of the same robot and path to reuse;
@@ -296,6 +301,10 @@ def plan(
             raise ValueError(f"start must be 'any' or a joint vector (6,), got {start!r}")
         if not starts:
             return Plan(False, "no IKS of the start pose within the joint limits", [], None, T)
+        # branches that reach s = 1 need no change of solution: those plans are preferred
+        direct = [i for i in starts if T.branches[i].end == "path_end"]
+        if direct:
+            return min((_plan_from(T, i, np.zeros(6), safe_fraction, tries) for i in direct), key=lambda p: p.cost)
         plans = [_plan_from(T, i, np.zeros(6), safe_fraction, tries) for i in starts]
         good = [p for p in plans if p.feasible]
         if good:
