@@ -404,5 +404,104 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool) -> None:
         _serve_until_interrupted(v.viewer.url())
 
 
+def tool_path_options(f):
+    """``--start X Y Z R P Y --end X Y Z R P Y [--arc X Y Z R P Y] | --file F``; passed on as ``path``."""
+
+    @click.option("--start", "start_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Start pose: position and roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
+    @click.option("--end", "end_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="End pose (linear move: position linear, orientation by slerp).")
+    @click.option("--arc", "via_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Make it a circular arc through this pose's position (orientation slerped start to end).")
+    @click.option("--file", "path_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None, help="Waypoint poses: .npy (N,4,4) or text with 16 numbers per line (a polyline).")
+    @functools.wraps(f)
+    def wrapper(start_pose, end_pose, via_pose, path_file, **kw):
+        from .motion import ArcMove, LinearMove, path_from_file
+
+        try:
+            if path_file is not None:
+                if start_pose or end_pose or via_pose:
+                    raise click.UsageError("give either --file or --start/--end [--arc]")
+                path = path_from_file(path_file)
+            else:
+                if start_pose is None or end_pose is None:
+                    raise click.UsageError("give --start and --end (or --file)")
+                T0 = pose_from_xyz_rpy(start_pose[:3], start_pose[3:])
+                T1 = pose_from_xyz_rpy(end_pose[:3], end_pose[3:])
+                if via_pose is not None:
+                    path = ArcMove(T0, pose_from_xyz_rpy(via_pose[:3], via_pose[3:]), T1)
+                else:
+                    path = LinearMove(T0, T1)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc)) from exc
+        return f(path=path, **kw)
+
+    return wrapper
+
+
+def tracking_options(f):
+    """``--samples --max-step --no-certify``; passed on as ``track_options``."""
+
+    @click.option("--samples", type=click.IntRange(min=2), default=101, show_default=True, help="Initial samples of s (refined adaptively).")
+    @click.option("--max-step", type=float, default=0.05, show_default=True, help="Largest joint motion (rad) between samples of a branch.")
+    @click.option("--no-certify", is_flag=True, help="Skip the step certificates (every step is then 'sampled').")
+    @functools.wraps(f)
+    def wrapper(samples, max_step, no_certify, **kw):
+        return f(track_options={"samples": samples, "max_step": max_step, "certify": not no_certify}, **kw)
+
+    return wrapper
+
+
+@main.command()
+@robot_options
+@tool_path_options
+@tracking_options
+@click.option("--json", "as_json", is_flag=True, help="Print the branches as JSON.")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG: joint angles and |det J| of every branch against s.")
+def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: Path | None) -> None:
+    """Every IKS branch along a tool path: folds, joint limits, certified steps."""
+    from .motion import track as track_path
+    from .motion.plot import plot_tracking
+
+    try:
+        T = track_path(robot, path, **track_options)
+    except (ValueError, RuntimeError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    click.echo(json.dumps(T.to_dict()) if as_json else T.summary())
+    if plot is not None:
+        plot_tracking(T, plot)
+        click.echo(f"wrote {plot}", err=True)
+
+
+@main.command()
+@robot_options
+@tool_path_options
+@tracking_options
+@click.option("--from", "start_q", type=float, nargs=6, default=None, metavar="Q1 .. Q6", help="Start configuration (an IKS of the start pose); default: any.")
+@click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write the trajectory: .npy ((N, 6) joints) or .json (the plan).")
+@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of the branches with the plan drawn over them.")
+def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool, output: Path | None, plot: Path | None) -> None:
+    """A joint trajectory along a tool path, changing solution without a singularity where needed."""
+    from .motion import plan as plan_path
+    from .motion.plot import plot_tracking
+
+    try:
+        # --from given to a few digits: snap to the IKS of the start pose within 1e-3 rad
+        P = plan_path(robot, path, start="any" if start_q is None else np.array(start_q), start_tol=1e-3, **track_options)
+    except (ValueError, RuntimeError) as exc:
+        raise click.ClickException(str(exc)) from exc
+    click.echo(json.dumps(P.to_dict()) if as_json else P.summary())
+    if output is not None:
+        output.parent.mkdir(parents=True, exist_ok=True)
+        if output.suffix == ".npy":
+            np.save(output, P.trajectory)
+        else:
+            output.write_text(json.dumps(P.to_dict(), indent=1))
+        click.echo(f"wrote {output}", err=True)
+    if plot is not None:
+        plot_tracking(P.tracking, plot, plan=P)
+        click.echo(f"wrote {plot}", err=True)
+    if not P.feasible:
+        raise SystemExit(1)
+
+
 if __name__ == "__main__":
     main()

@@ -268,6 +268,7 @@ def plan(
     tracking: Tracking | None = None,
     safe_fraction: float = 0.25,
     tries: int = 4,
+    start_tol: float = 1e-6,
     **track_options,
 ) -> Plan:
     """A joint trajectory along ``path`` from ``start``.
@@ -284,6 +285,8 @@ def plan(
     safe_fraction : a change of solution starts at a sample where ``|det J|`` is at least this
         share of the branch's largest value.
     tries : how many stop samples to try per ended branch.
+    start_tol : ``q0`` must be this close (rad, every joint, wrapped) to an IKS of the start
+        pose; the plan then starts at that IKS, lifted next to ``q0``.
 
     Returns a :class:`Plan`; when infeasible, ``reason`` says where and why, and ``segments``
     hold the part that can be followed.
@@ -317,9 +320,9 @@ def plan(
         raise ValueError(f"start must be 'any' or a finite joint vector of shape (6,), got shape {q0.shape}")
     for i in starts:
         d = _wrapdiff(q0, T.branches[i].q[0])
-        if np.abs(d).max() <= 1e-6:
+        if np.abs(d).max() <= start_tol:
             shift = 2 * np.pi * np.round((q0 - T.branches[i].q[0]) / (2 * np.pi))
             if not _inside(T.branches[i].q[0] + shift, T.limits):
                 return Plan(False, "start is outside the joint limits", [], i, T)
             return _plan_from(T, i, shift, safe_fraction, tries)
-    return Plan(False, "start is not an IKS of the start pose within the joint limits (tolerance 1e-6 rad)", [], None, T)
+    return Plan(False, f"start is not an IKS of the start pose within the joint limits (tolerance {start_tol:g} rad)", [], None, T)

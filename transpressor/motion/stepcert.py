@@ -305,7 +305,9 @@ def certify_step(
         pts = np.array([qa, qb] if qm is None else [qa, qm, qb])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         y = 0.5 * (lo + hi)
-        rad = 0.5 * (hi - lo) * 1.5 + 4 * POINT_RADIUS
+        half = 0.5 * (hi - lo)
+        # a box thin in some joint fails: the other joints feed its Krawczyk image, so widen evenly too
+        rad = 1.5 * half + 0.5 * half.max() + 4 * POINT_RADIUS
         cert = box_test(robot, path, sa, sb, y, rad, pts)
         if cert.certified:
             boxes.append((y, rad))

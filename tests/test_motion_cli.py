@@ -1,0 +1,40 @@
+"""`transpressor track` / `transpressor plan` on the command line."""
+
+import json
+
+import numpy as np
+from click.testing import CliRunner
+from scipy.spatial.transform import Rotation
+
+from motion_cases import Q_8_TO_4, ROBOT
+from transpressor.cli import main
+
+
+def _xyzrpy(q):
+    T = ROBOT.fk(q)
+    return [f"{v:.10f}" for v in np.r_[T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_euler("xyz")]]
+
+
+ARGS = ["--start", *_xyzrpy(Q_8_TO_4[0]), "--end", *_xyzrpy(Q_8_TO_4[1]), "--samples", "11", "--no-certify"]
+
+
+def test_track_json_shape(tmp_path):
+    out = CliRunner().invoke(main, ["track", *ARGS, "--json", "--plot", str(tmp_path / "t.png")])
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.stdout)
+    assert set(d) == {"s", "branches", "folds"} and len(d["branches"]) == 8 and len(d["folds"]) == 2
+    assert all(set(b) == {"aspect", "s", "q", "start", "end", "certified"} for b in d["branches"])
+    assert (tmp_path / "t.png").stat().st_size > 10_000
+
+
+def test_plan_writes_the_trajectory(tmp_path):
+    out = CliRunner().invoke(main, ["plan", *ARGS, "-o", str(tmp_path / "traj.npy")])
+    assert out.exit_code == 0, out.output
+    assert "feasible" in out.stdout
+    Q = np.load(tmp_path / "traj.npy")
+    assert Q.ndim == 2 and Q.shape[1] == 6 and len(Q) >= 11
+
+
+def test_bad_path_options():
+    out = CliRunner().invoke(main, ["track", "--start", *_xyzrpy(Q_8_TO_4[0])])
+    assert out.exit_code != 0 and "--end" in out.output
