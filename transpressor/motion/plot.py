@@ -11,6 +11,19 @@ from .tracking import ASPECTS
 ASPECT_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")  # one per aspect (sign c3, sign B)
 
 
+def _runs(flags: np.ndarray):
+    """``(first_step, last_step + 1, flag)`` for each run of equal flags (sample index ranges)."""
+    out = []
+    k = 0
+    while k < len(flags):
+        m = k
+        while m + 1 < len(flags) and flags[m + 1] == flags[k]:
+            m += 1
+        out.append((k, m + 1, bool(flags[k])))
+        k = m + 1
+    return out
+
+
 def plot_tracking(tracking, output, plan=None, title: str | None = None) -> Path:
     """Write a PNG: one panel per joint (lifted angle vs ``s``) and one of ``|det J|`` (log scale).
 
@@ -27,10 +40,13 @@ def plot_tracking(tracking, output, plan=None, title: str | None = None) -> Path
     fig, axes = plt.subplots(7, 1, figsize=(9, 13), sharex=True)
     for b in tracking.branches:
         col = ASPECT_COLOURS[b.aspect] if b.aspect >= 0 else "grey"
-        style = "-" if b.certified else "--"
-        for j in range(6):
-            axes[j].plot(b.s, b.q[:, j], style, color=col, lw=1.2)
-        axes[6].semilogy(b.s, np.abs(robot.det_jacobian(b.q)) + 1e-300, style, color=col, lw=1.2)
+        det = np.abs(robot.det_jacobian(b.q)) + 1e-300
+        for lo, hi, ok in _runs(b.step_certified):  # certified steps solid, sampled ones dashed
+            sl = slice(lo, hi + 1)
+            style = "-" if ok else "--"
+            for j in range(6):
+                axes[j].plot(b.s[sl], b.q[sl, j], style, color=col, lw=1.2)
+            axes[6].semilogy(b.s[sl], det[sl], style, color=col, lw=1.2)
     for f in tracking.folds:
         for ax in axes:
             ax.axvline(f.s, color="k", ls=":", lw=0.8)
