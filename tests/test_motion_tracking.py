@@ -147,3 +147,14 @@ def test_bad_input():
         track(ROBOT, path, limits=[[1, 0]] * 6)
     with pytest.raises(ValueError, match="path"):
         track(ROBOT, np.eye(4))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("qs", [Q_8_TO_4, Q_8_TO_12])
+def test_dense_sampling_finds_the_same_folds(qs):
+    """1000 initial samples: the same branches and folds as 21 (no spurious merge/birth pairs)."""
+    coarse = track(ROBOT, move(qs), samples=21, certify=False)
+    dense = track(ROBOT, move(qs), samples=1000, certify=False)
+    assert len(dense.branches) == len(coarse.branches) and len(dense.folds) == len(coarse.folds)
+    changes = np.flatnonzero(dense.counts[1:] != dense.counts[:-1])
+    assert sum(abs(int(dense.counts[k + 1]) - int(dense.counts[k])) for k in changes) == 2 * len(dense.folds)

@@ -279,25 +279,32 @@ class _Tracker:
             return m, QB, nB == 0
         P = self.predict(QA, a, b)
         claims: dict[int, list[tuple[float, int]]] = {}
-        for i in range(nA):
-            if not np.all(np.isfinite(P[i])) or nB == 0:
-                continue
-            qc, res = self.correct(P[i], b)
+
+        def attempt(p):
+            """Index of the exact IKS the corrector reaches from prediction ``p``, if it is clear."""
+            if not np.all(np.isfinite(p)) or nB == 0:
+                return None
+            qc, res = self.correct(p, b)
             if res > CONVERGED:
-                continue
+                return None
             dc = np.abs(_wrapdiff(EB, qc)).max(axis=1)
             j = int(np.argmin(dc))
             if dc[j] > MATCH_TOL:
-                continue
-            dp = np.abs(_wrapdiff(EB, P[i])).max(axis=1)
+                return None
+            dp = np.abs(_wrapdiff(EB, p)).max(axis=1)
             others = np.delete(dp, j)
-            near = dp[j]
-            if tiny:
-                clear = near <= 1e-6 and (others.size == 0 or others.min() > 10 * max(near, 1e-9))
-            else:
-                clear = others.size == 0 or CLEAR_RATIO * near < others.min()
-            if not clear:
+            if others.size and not CLEAR_RATIO * dp[j] < others.min():
+                return None
+            return j, float(dp[j])
+
+        for i in range(nA):
+            got = attempt(P[i])
+            if got is None and tiny:
+                # within fold_tol of a fold the RK4 stages may step past it: Newton from q itself
+                got = attempt(QA[i])
+            if got is None:
                 continue
+            j, near = got
             claims.setdefault(j, []).append((near, i))
             QB[i] = QA[i] + _wrapdiff(EB[j], QA[i])
         for j, cl in claims.items():
