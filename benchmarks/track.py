@@ -58,35 +58,48 @@ def main() -> None:
                     reference[name] = T
         reference.setdefault(name, track(robot, path, samples=args.samples[0], certify=False))
     print()
-    print("| path | start branch | its end | our plan | MoveIt-style (jump 10x mean) | Elias & Wen graph (0.5 rad) | times per path (100 / 1000 samples): MoveIt, graph |")
-    print("|---|---|---|---|---|---|---|")
+    print("| path | baseline | 100 samples | 1000 samples |")
+    print("|---|---|---|---|")
+    for name, path in cases.items():
+        q0 = reference[name].branches[0].q[0]
+        for label, fn in (("MoveIt-style nearest IKS", lambda m: nearest_tracker(robot, path, q0, samples=m)),
+                          ("Elias & Wen graph", lambda m: sampled_graph(robot, path, q0, samples=m))):
+            tt = []
+            for m in (100, 1000):
+                t = time.perf_counter()
+                fn(m)
+                tt.append(time.perf_counter() - t)
+            print(f"| {name} | {label} | {tt[0] * 1e3:.0f} ms | {tt[1] * 1e3:.0f} ms |", flush=True)
+    print()
+    variants = (
+        ("MoveIt-style, jump 10x mean", lambda path, q0: nearest_tracker(robot, path, q0, samples=100)),
+        ("MoveIt-style, jump check off (jump_threshold = 0, MoveIt's default)",
+         lambda path, q0: nearest_tracker(robot, path, q0, samples=100, jump_threshold=np.inf, max_jump=np.inf)),
+        ("Elias & Wen graph, edges <= 0.5 rad", lambda path, q0: sampled_graph(robot, path, q0, samples=100, threshold=0.5)),
+        ("Elias & Wen graph, edges <= pi", lambda path, q0: sampled_graph(robot, path, q0, samples=100, threshold=np.pi)),
+    )
+    print("| path | start branch | its end | our plan | " + " | ".join(v[0] for v in variants) + " |")
+    print("|---|---|---|---|" + "---|" * len(variants))
     for name, path in cases.items():
         T = reference[name]
         for i, b in enumerate(T.branches):
             if b.s_start != 0.0:
                 continue
             P = plan(robot, path, start=b.q[0], tracking=T)
-            ours = ("ok" if P.feasible else "infeasible") + (f", {sum(s.kind == 'reconfigure' for s in P.segments)} certified change(s)" if P.feasible else "")
-            cells, times = [], []
-            for fn in (lambda m: nearest_tracker(robot, path, b.q[0], samples=m),
-                       lambda m: sampled_graph(robot, path, b.q[0], samples=m)):
-                tt = []
-                for m in (100, 1000):
-                    t = time.perf_counter()
-                    r = fn(m)
-                    tt.append(time.perf_counter() - t)
-                    if m == 100:
-                        res = r
+            n_re = sum(s.kind == "reconfigure" for s in P.segments)
+            ours = (f"reaches s=1, {n_re} certified change(s) of solution" if P.feasible else "infeasible (says why)")
+            cells = []
+            for _label, fn in variants:
+                res = fn(path, b.q[0])
                 sw = branch_switches(T, res.s, res.q, tol=0.05) if len(res.q) else []
                 if not res.success:
-                    cells.append(f"fails at s={res.fraction:.3f}: {res.reason}")
+                    cells.append(f"stops at s={res.fraction:.3f} ({res.reason.split(' at s')[0]})")
                 elif sw:
-                    cells.append(f"reports success, switches branch silently at s={sw[0][0]:.3f} ({sw[0][1]}->{sw[0][2]})")
+                    jump = float(np.abs(np.diff(res.q, axis=0)).max())
+                    cells.append(f"**reports success**, silent switch {sw[0][1]}->{sw[0][2]} at s={sw[0][0]:.3f} (jump {jump:.2f} rad)")
                 else:
-                    cells.append("success on its branch")
-                times.append(f"{tt[0] * 1e3:.0f} / {tt[1] * 1e3:.0f} ms")
-            print(f"| {name} | {i} (aspect {b.aspect}) | {b.end} at s={b.s_end:.4f} | {ours} | {cells[0]} | {cells[1]} | {', '.join(times)} |", flush=True)
-
+                    cells.append("success, stays on its branch")
+            print(f"| {name} | {i} (aspect {b.aspect}) | {b.end} at s={b.s_end:.4f} | {ours} | " + " | ".join(cells) + " |", flush=True)
 
 if __name__ == "__main__":
     main()

@@ -157,7 +157,8 @@ def _switch_points(T: Tracking, i: int, s_cur: float, safe_fraction: float, trie
 
 def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True):
     """A certified joint path from ``q_from`` to a lift ``q_to + shift`` such that the path and the
-    branch after it (``rest + shift``) stay inside the limits; ``(PathResult, shift)`` or ``None``.
+    branch after it (``rest + shift``) stay inside the limits: ``(PathResult, shift)``, or
+    ``(None, why)``.
 
     Linear paths to the lifts inside the limits first (a segment between two points of the
     limit box stays in it), then :func:`transpressor.paths.find_path`.
@@ -182,7 +183,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
         if cert.certified:
             return PathResult("certified", "linear path", cert), shift
     if not search:
-        return None
+        return None, "no certified path inside the limits (linear lifts)"
     # one intermediate waypoint, the midpoint moved along one joint (the paper's adjustment, any joint)
     for lift, shift in inside[:2]:
         mid = 0.5 * (q_from + lift)
@@ -197,12 +198,12 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
                     return PathResult("certified", f"midpoint moved by {amount:+g} rad in joint {jnt + 1}", cert), shift
     res = find_path(robot, q_from, q_to)
     if res.status != "certified":
-        return None
+        return None, f"find_path: {res.status} ({res.reason})"
     W = res.waypoints
     shift = 2 * np.pi * np.round((W[-1] - q_to) / (2 * np.pi))
     if all(_inside(q, lim) for q in W) and all(_inside(q, lim) for q in rest + shift):
         return res, shift
-    return None
+    return None, "the certified paths found leave the joint limits"
 
 
 def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float, tries: int) -> Plan:
@@ -228,12 +229,11 @@ def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float
                 if j == i or other.aspect != br.aspect or other.s_end <= s_f:
                     continue
                 q_to = other.at(s_r)
-                found = _reconfiguration(robot, T, q_from, q_to, other.q[other.s >= s_r], j not in searched)
+                res, new_shift = _reconfiguration(robot, T, q_from, q_to, other.q[other.s >= s_r], j not in searched)
                 searched.add(j)
-                tried.append((s_r, j, "certified" if found else "not found within the limits"))
-                if found is None:
+                tried.append((s_r, j, "certified" if res is not None else new_shift))
+                if res is None:
                     continue
-                res, new_shift = found
                 W = res.waypoints
                 cost = _length(W)
                 key = (other.s_end < 1.0, cost)
