@@ -158,3 +158,19 @@ def test_dense_sampling_finds_the_same_folds(qs):
     assert len(dense.branches) == len(coarse.branches) and len(dense.folds) == len(coarse.folds)
     changes = np.flatnonzero(dense.counts[1:] != dense.counts[:-1])
     assert sum(abs(int(dense.counts[k + 1]) - int(dense.counts[k])) for k in changes) == 2 * len(dense.folds)
+
+
+def test_arc_path_certified():
+    """A short arc: every branch is followed and (away from folds) every step is certified."""
+    from transpressor.motion import ArcMove
+
+    q = Q_8_TO_4[0]
+    T0 = ROBOT.fk(q)
+    T1, T2 = T0.copy(), T0.copy()
+    T1[:3, 3] += [0.01, 0.006, 0.0]
+    T2[:3, 3] += [0.02, 0.0, 0.004]
+    path = ArcMove(T0, T1, T2)
+    T = track(ROBOT, path, samples=3, certify=True)
+    assert len(T.branches) == 8 and all(b.start == "path_start" and b.end == "path_end" for b in T.branches)
+    assert all(b.certified and b.certified_fraction == 1.0 for b in T.branches)
+    assert T.to_dict()["branches"][0]["certified"] is True
