@@ -62,13 +62,13 @@ def _check_folds(T, kind):
         assert 2 * len(folds) == abs(int(counts[k + 1]) - int(counts[k]))
         s_ref = bisect_count(ROBOT, path, T.s[k] - 1e-6, T.s[k + 1] + 1e-6)
         for f in folds:
-            assert f.kind == kind and abs(f.s - s_ref) <= 2e-9
+            assert (kind is None or f.kind == kind) and abs(f.s - s_ref) <= 2e-9
             i, j = f.branches
             bi, bj = T.branches[i], T.branches[j]
-            qi, qj = (bi.q[-1], bj.q[-1]) if kind == "merge" else (bi.q[0], bj.q[0])
+            qi, qj = (bi.q[-1], bj.q[-1]) if f.kind == "merge" else (bi.q[0], bj.q[0])
             assert np.abs(wrapped(qi - qj)).max() < 1e-3  # the merging branches meet
             for b, q in ((bi, qi), (bj, qj)):
-                assert (b.end if kind == "merge" else b.start) == "fold"
+                assert (b.end if f.kind == "merge" else b.start) == "fold"
                 det = np.abs(ROBOT.det_jacobian(b.q))
                 assert abs(ROBOT.det_jacobian(q)) < 1e-3 * det.max()  # |det J| -> 0 at the fold
             assert bi.aspect != bj.aspect  # a fold is a meeting across the singular set
@@ -91,16 +91,25 @@ def T_counts(T):
     return set(int(c) for c in T.counts)
 
 
-def test_zaxis_through_the_16_8_border():
-    """Paper's z1 axis family: 16 IKS up to p_Ez = 4.5, then 8; 8 branches end there."""
-    T = track(ROBOT, zaxis_move(4.3, 4.7), samples=11, certify=False)
-    assert T_counts(T) == {16, 8}
+def test_zaxis_through_the_paper_pose():
+    """Paper's z1 axis family from p_Ez = 1.3 through sqrt(5) to 4.7: 8 IKS, 16 from 1.5, 8 from 4.5
+    (the Sect. 3.4 borders); 8 branches are born at 1.5 and 8 end at 4.5."""
+    path = zaxis_move(1.3, 4.7)
+    T = track(ROBOT, path, samples=21, certify=False)
+    assert T_counts(T) == {8, 16}
+    s_paper = (np.sqrt(5.0) - 1.3) / 3.4
+    assert len(T.alive(min(T.s, key=lambda v: abs(v - s_paper)))) == 16
+    born = [b for b in T.branches if b.start == "fold"]
     ended = [b for b in T.branches if b.end == "fold"]
-    assert len(ended) == 8
-    for b in ended:
-        z = T.path.poses(b.s_end)[0][2, 3]
-        assert abs(z - 4.5) < 1e-8
-        assert abs(ROBOT.det_jacobian(b.q[-1])) < 1e-3 * np.abs(ROBOT.det_jacobian(b.q)).max()
+    assert len(born) == 8 and len(ended) == 8
+    for group, z_border, end in ((born, 1.5, 0), (ended, 4.5, -1)):
+        s_ref = bisect_count(ROBOT, path, (z_border - 1.3) / 3.4 - 1e-4, (z_border - 1.3) / 3.4 + 1e-4)
+        for b in group:
+            s_b = b.s[end]
+            assert abs(s_b - s_ref) <= 2e-9
+            assert abs(path.poses(s_b)[0][2, 3] - z_border) < 1e-8
+            assert abs(ROBOT.det_jacobian(b.q[end])) < 1e-3 * np.abs(ROBOT.det_jacobian(b.q)).max()
+    _check_folds(T, None)
 
 
 def test_json_shape(t84):

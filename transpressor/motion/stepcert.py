@@ -178,22 +178,6 @@ def _ds_error(fr, ball) -> list[arb]:
     return [-x for x in ball.dp] + g
 
 
-def krawczyk_step(
-    robot: Transpressor, path: ToolPath, s_a: float, s_b: float, qs: np.ndarray, inflate: float = 0.5, pad: float = 1e-9
-) -> StepCertificate:
-    """The tube test on ``[s_a, s_b]`` for a box around the joint points ``qs`` (``(k, 6)``,
-    lifted, ``k >= 2``: the branch at ``s_a``, ``s_b`` and optionally in between).
-
-    The box is the hull of ``qs``, widened by ``inflate`` times its half-width plus ``pad``
-    (radians) per joint. Returns a :class:`StepCertificate` with ``certified == krawczyk``.
-    """
-    qs = np.asarray(qs, dtype=float)
-    lo, hi = qs.min(axis=0), qs.max(axis=0)
-    y = 0.5 * (lo + hi)
-    rad = 0.5 * (hi - lo) * (1.0 + inflate) + pad
-    return box_test(robot, path, s_a, s_b, y, rad, qs)
-
-
 def box_test(robot: Transpressor, path: ToolPath, s_a: float, s_b: float, y: np.ndarray, rad: np.ndarray, qs=()) -> StepCertificate:
     """Krawczyk test on the box ``y +- rad`` (floats, radians) over ``[s_a, s_b]``; the points ``qs`` must lie in it."""
     X = [arb(float(m), float(r)) for m, r in zip(y, rad)]

@@ -251,10 +251,11 @@ class _Tracker:
 
         def f(q, k):
             J = dh.jacobian(q, self.robot.table)
+            rhs = np.broadcast_to(tw[k], (len(q), 6))[..., None]
             try:
-                return np.linalg.solve(J, np.broadcast_to(tw[k], (len(q), 6))[..., None])[..., 0]
-            except np.linalg.LinAlgError:
-                return np.linalg.lstsq(J[0], tw[k], rcond=None)[0][None] * np.ones((len(q), 1))
+                return np.linalg.solve(J, rhs)[..., 0]
+            except np.linalg.LinAlgError:  # a row exactly singular: least squares for all rows
+                return (np.linalg.pinv(J) @ rhs)[..., 0]
 
         k1 = f(Q, 0)
         k2 = f(Q + 0.5 * h * k1, 1)
