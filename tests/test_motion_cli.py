@@ -38,3 +38,18 @@ def test_plan_writes_the_trajectory(tmp_path):
 def test_bad_path_options():
     out = CliRunner().invoke(main, ["track", "--start", *_xyzrpy(Q_8_TO_4[0])])
     assert out.exit_code != 0 and "--end" in out.output
+
+
+def test_track_arc_and_file(tmp_path):
+    T0, T1 = ROBOT.fk(Q_8_TO_4[0]), ROBOT.fk(Q_8_TO_4[1])
+    np.save(tmp_path / "p.npy", np.stack([T0, T1]))
+    a = CliRunner().invoke(main, ["track", "--file", str(tmp_path / "p.npy"), "--samples", "11", "--no-certify", "--json"])
+    assert a.exit_code == 0, a.output
+    via = _xyzrpy(0.5 * (Q_8_TO_4[0] + Q_8_TO_4[1]))
+    b = CliRunner().invoke(main, ["track", "--start", *_xyzrpy(Q_8_TO_4[0]), "--arc", *via, "--end", *_xyzrpy(Q_8_TO_4[1]),
+                                  "--samples", "11", "--no-certify", "--json"])
+    assert b.exit_code == 0, b.output
+    da, db = json.loads(a.stdout), json.loads(b.stdout)
+    assert len(da["branches"]) == 8 and len(db["branches"]) >= 4
+    c = CliRunner().invoke(main, ["track", "--file", str(tmp_path / "p.npy"), "--start", *_xyzrpy(Q_8_TO_4[0])])
+    assert c.exit_code != 0
