@@ -82,3 +82,63 @@ def test_point_box_proves_a_solution():
     path = move(Q_8_TO_4)
     assert box_test(ROBOT, path, 0.0, 0.0, q, np.full(6, 1e-7), [q]).certified
     assert not box_test(ROBOT, path, 0.0, 0.0, q + 1e-5, np.full(6, 1e-7), [q + 1e-5]).certified
+
+
+def test_interval_jacobian_encloses_the_pointwise_jacobian():
+    """The centred-form dF/dq over a box contains dF/dq at random points of the box and of S,
+    computed by the plain cross-product formula (a separate code path) at each point."""
+    from transpressor.motion import stepcert as sc
+
+    path = move(Q_8_TO_4)
+    rng = np.random.default_rng(3)
+    y = Q_8_TO_4[0] + 0.01
+    rad = np.full(6, 0.004)
+    X = [arb(float(m), float(r)) for m, r in zip(y, rad)]
+    yb = [arb(float(v)) for v in y]
+    bS = path.ball(0.1, 0.15)
+    _, fr_y = sc._error_and_jacobian(ROBOT, yb, bS.p, bS.R, False)
+    _, fr_X = sc._error_and_jacobian(ROBOT, X, bS.p, bS.R, False)
+    J = sc._centred_jacobian(fr_y, fr_X, bS.R, [x - v for x, v in zip(X, yb)])
+    assert max(float(J[i][j].rad()) for i in range(6) for j in range(6)) < 0.1
+    for _ in range(50):
+        q = y + rng.uniform(-1, 1, 6) * rad
+        s = rng.uniform(0.1, 0.15)
+        b = path.ball(s, s)
+        _, _, Jq = sc._error_and_jacobian(ROBOT, [arb(float(v)) for v in q], b.p, b.R, True)
+        assert all(J[i][j].contains(Jq[i][j]) for i in range(6) for j in range(6))
+
+
+def test_ds_error_is_the_s_derivative():
+    """G = dF/ds against a central difference of a float F(q, s)."""
+    from transpressor.motion import stepcert as sc
+
+    path = move(Q_8_TO_4)
+    q = Q_8_TO_4[0] + 0.01
+
+    def F(s):
+        T, X = ROBOT.fk(q), path.poses(s)[0]
+        return np.r_[T[:3, 3] - X[:3, 3], 0.5 * sum(np.cross(X[:3, c], T[:3, c]) for c in range(3))]
+
+    for s in (0.2, 0.6):
+        b = path.ball(s, s)
+        _, fr = sc._error_and_jacobian(ROBOT, [arb(float(v)) for v in q], b.p, b.R, False)
+        G = np.array([float(g.mid()) for g in sc._ds_error(fr, b)])
+        np.testing.assert_allclose(G, (F(s + 1e-6) - F(s - 1e-6)) / 2e-6, atol=1e-7)
+
+
+def test_pointwise_jacobian_is_the_q_derivative():
+    from transpressor.motion import stepcert as sc
+
+    path = move(Q_8_TO_4)
+    q, s = Q_8_TO_4[0] + 0.02, 0.3
+    X = path.poses(s)[0]
+
+    def F(qq):
+        T = ROBOT.fk(qq)
+        return np.r_[T[:3, 3] - X[:3, 3], 0.5 * sum(np.cross(X[:3, c], T[:3, c]) for c in range(3))]
+
+    b = path.ball(s, s)
+    _, _, J = sc._error_and_jacobian(ROBOT, [arb(float(v)) for v in q], b.p, b.R, True)
+    Jm = np.array([[float(x.mid()) for x in row] for row in J])
+    fd = np.column_stack([(F(q + 1e-6 * e) - F(q - 1e-6 * e)) / 2e-6 for e in np.eye(6)])
+    np.testing.assert_allclose(Jm, fd, atol=1e-7)

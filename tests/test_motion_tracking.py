@@ -183,3 +183,21 @@ def test_arc_path_certified():
     assert len(T.branches) == 8 and all(b.start == "path_start" and b.end == "path_end" for b in T.branches)
     assert all(b.certified and b.certified_fraction == 1.0 for b in T.branches)
     assert T.to_dict()["branches"][0]["certified"] is True
+
+
+@pytest.mark.slow
+def test_random_moves_hold_the_exact_sets():
+    """20 random short moves: complete sets at every sample, constant aspects, folds account for every count change."""
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, 6)
+        path = move((q, q + rng.normal(scale=0.2, size=6)))
+        T = track(ROBOT, path, samples=11, certify=False)
+        for b in T.branches:
+            assert _pose_error(ROBOT, path, b.s, b.q).max() <= 1e-10
+            cls = aspect_class(ROBOT, b.q)
+            assert (cls[(cls != 0).all(axis=1)] == ASPECTS[b.aspect]).all()
+        for s, c in zip(T.s, T.counts):
+            assert len(T.alive(s)) == c == ROBOT.ik(path.poses(s)[0], method="exact").count
+        changes = np.flatnonzero(T.counts[1:] != T.counts[:-1])
+        assert sum(abs(int(T.counts[k + 1]) - int(T.counts[k])) for k in changes) == 2 * len(T.folds)
