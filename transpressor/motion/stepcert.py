@@ -134,7 +134,7 @@ def _centred_jacobian(fr_y, fr_X, RE: arb_mat, delta: list[arb]) -> list[list[ar
     ``dz_j/dq_k = z_k x z_j``, ``do_j/dq_k = z_k x (o_j - o_k)`` (``k < j``, else 0),
     ``dp/dq_k = z_k x (p - o_k)`` and ``dr_c/dq_k = z_k x r_c`` its derivative is
     ``(M (p - o_max(j,k)), 1/2 sum_c r^E_c x (M r_c))`` with ``M = [z_j][z_k] + [z_k x z_j]``
-    (the last term for ``k < j`` only). Evaluated on the crude enclosures ``fr_X`` these only
+    for ``k < j`` and ``M = [z_j][z_k]`` otherwise, i.e. ``M = [z_min(j,k)][z_max(j,k)]``. Evaluated on the crude enclosures ``fr_X`` these only
     enter multiplied by ``X_k - y_k``, which keeps the wrapping of the interval DH chain out
     of the first-order width.
     """
@@ -150,14 +150,14 @@ def _centred_jacobian(fr_y, fr_X, RE: arb_mat, delta: list[arb]) -> list[list[ar
     z, o, P = parts(fr_X)
     Zy = [_skew(v) for v in zy]
     Z = [_skew(v) for v in z]
+    # [z_j][z_k] + [z_k x z_j] = [z_k][z_j] (as [a x b] = [a][b] - [b][a]): M depends on the pair only
+    MM = {(a, b): Z[a] * Z[b] for a in range(6) for b in range(a, 6)}
     cols = []
     for j in range(6):
         v = Zy[j] * (oy[6] - oy[j])
         col = [v[0, 0], v[1, 0], v[2, 0]] + _rot_part(Zy[j], Py)
         for k in range(6):
-            M = Z[j] * Z[k]
-            if k < j:
-                M = M + _skew(_cross(z[k], z[j]))
+            M = MM[(min(j, k), max(j, k))]
             dv = M * (o[6] - o[max(j, k)])
             d = [dv[0, 0], dv[1, 0], dv[2, 0]] + _rot_part(M, P)
             col = [col[i] + d[i] * delta[k] for i in range(6)]
