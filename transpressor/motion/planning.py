@@ -163,11 +163,11 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
     Linear paths to the lifts inside the limits first (a segment between two points of the
     limit box stays in it), then :func:`transpressor.paths.find_path`.
     """
-    from ..paths import PathResult, certify_path, find_path, shortest_lift
+    from ..paths import PathResult, certify_path, find_path
 
     import itertools
 
-    base = shortest_lift(q_from, q_to)
+    base = q_from + _wrapdiff(q_to, q_from)  # every joint the short way
     # every joint either the short way or the other way round: 64 lifts, fewest detours first
     other = np.where(base > q_from, -2 * np.pi, 2 * np.pi)
     flips = sorted(itertools.product((0, 1), repeat=6), key=sum)
@@ -199,7 +199,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
     res = find_path(robot, q_from, q_to)
     if res.status != "certified":
         return None, f"find_path: {res.status} ({res.reason})"
-    W = res.waypoints
+    W = res.certificate.waypoints
     shift = 2 * np.pi * np.round((W[-1] - q_to) / (2 * np.pi))
     if all(_inside(q, lim) for q in W) and all(_inside(q, lim) for q in rest + shift):
         return res, shift
@@ -234,7 +234,7 @@ def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float
                 tried.append((s_r, j, "certified" if res is not None else new_shift))
                 if res is None:
                     continue
-                W = res.waypoints
+                W = res.certificate.waypoints
                 cost = _length(W)
                 key = (other.s_end < 1.0, cost)
                 if best is None or key < best[0]:
@@ -254,7 +254,7 @@ def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float
         _, k, j, res, new_shift = best
         s_r = float(br.s[k])
         segments.append(_follow(T, i, s_cur, s_r, shift))
-        W = res.waypoints
+        W = res.certificate.waypoints
         segments.append(Segment("reconfigure", np.array([s_r]), W, (i, j), True, res.certificate, _length(W)))
         i, s_cur, shift = j, s_r, new_shift
     return Plan(False, f"more than {MAX_RECONFIGURATIONS} changes of solution needed", segments, start, T)
