@@ -46,6 +46,7 @@ def test_plan_reconfigures_through_a_fold(t84):
             assert seg.certified and certify_path(ROBOT, W).certified
     traj = P.trajectory
     assert np.abs(np.diff(traj, axis=0)).max() < np.pi  # continuous lifts, no wrap jumps
+    assert np.all(np.abs(traj) <= 2 * np.pi)  # inside the URDF's joint limits throughout
     assert np.isclose(P.cost, np.linalg.norm(np.diff(traj, axis=0), axis=1).sum())
     # the MoveIt-style tracker from the same start either stops or leaves its branch
     base = nearest_tracker(ROBOT, path, t84.branches[i].q[0], samples=100)
