@@ -34,8 +34,8 @@ def _timed(fn):
     return out, time.perf_counter() - t
 
 
-def _as_lists(Q, cnt):
-    return [Q[i, : cnt[i]] for i in range(len(cnt))]
+def _as_lists(q, cnt):
+    return np.split(q, np.cumsum(cnt)[:-1])
 
 
 def main() -> None:
@@ -74,9 +74,9 @@ def main() -> None:
 
     (Q, R, cnt, _), dt = _timed(lambda: solve_arrays(robot.table, Ts, "exact"))
     row("exact, batch (arrays)", _as_lists(Q, cnt), dt, len(Ts))
-    worst = float(np.nanmax(R))
+    worst = float(R.max(initial=0.0))
     res, dt = _timed(lambda: robot.ik_batch(Ts))
-    row("exact, batch (IKResult list)", [r.q for r in res], dt, len(Ts))
+    row("exact, batch (IKBatch, results)", [r.q for r in res], dt, len(Ts))
     n_single = min(len(Ts), 3000)
     res, dt = _timed(lambda: [robot.ik(T) for T in Ts[:n_single]])
     row("exact, single-call loop", [r.q for r in res], dt, n_single)

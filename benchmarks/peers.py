@@ -223,7 +223,7 @@ def main() -> None:
     for _ in range(reps):
         Q, R, cnt, _ = solve_arrays(r2.table, Ts, "exact")
     per = (time.perf_counter() - t) / reps / len(Ts)
-    add("transpressor exact, batch", [Q[i, : cnt[i]] for i in range(len(Ts))], np.full(len(Ts), per), setup_ours,
+    add("transpressor exact, batch", np.split(Q, np.cumsum(cnt)[:-1]), np.full(len(Ts), per), setup_ours,
         "amortised over the batch")
     sols, times = _time_each(lambda T: r2.ik(T, method="exact").q, Ts)
     add("transpressor exact, single call", sols, times, setup_ours)

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import determinant, dh
-from .ik import IKResult, ik_batch
+from .ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
 from .urdf import generate_urdf
 
@@ -108,11 +109,28 @@ class Transpressor:
             raise ValueError(f"T must have shape (4, 4), got {np.shape(T)}; use ik_batch for (N, 4, 4)")
         return ik_batch(self.table, np.asarray(T)[None], method, n)[0]
 
-    def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "list[IKResult]":
-        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call."""
+    def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "IKBatch":
+        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call.
+
+        Returns an :class:`~transpressor.ik.IKBatch`: a sequence of one
+        :class:`~transpressor.ik.IKResult` per pose (built on access) over compact arrays
+        (``.q``, ``.residuals``, ``.offsets``, ``.count``, ``.infinite``, ``.pose_index``),
+        about 60 bytes per solution plus 105 per pose. For inputs too large to hold all
+        results at once, stream them with :meth:`ik_iter`.
+        """
         if np.ndim(Ts) != 3:
             raise ValueError(f"Ts must have shape (N, 4, 4), got {np.shape(Ts)}")
         return ik_batch(self.table, Ts, method, n)
+
+    def ik_iter(self, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK) -> "Iterator[IKBatch]":
+        """Stream the IK solutions of many poses: one :class:`~transpressor.ik.IKBatch` per chunk.
+
+        ``Ts`` is an ``(N, 4, 4)`` array (a ``np.memmap`` works), yielded ``chunk`` poses at
+        a time, or an iterable of ``(m, 4, 4)`` pose arrays, one batch per item; only the
+        current chunk is in memory. Bad arguments raise ``ValueError`` at once, a bad pose
+        when its chunk is reached (see :func:`transpressor.ik.ik_iter`).
+        """
+        return ik_iter(self.table, Ts, method, n, chunk)
 
     # ----------------------------------------------------------------- models
     def urdf(self) -> str:

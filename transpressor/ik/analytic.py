@@ -43,14 +43,26 @@ from .wrist import wrist_angles
 FAMILY_TOL = 1e-12
 
 
+FAMILIES = (None, "vertical", "zaxis")  # names of the codes of :func:`family_codes`
+
+
+def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
+    """Family of each (validated) pose of ``(N, 4, 4)`` as ``(N,)`` int8 codes into :data:`FAMILIES`.
+
+    ``1`` (vertical): ``z_E = +-z1`` within ``tol``; ``2`` (z1 axis): ``p_E`` on the ``z1``
+    axis with ``x_E = -z1`` (Eq. (endeffectorpose) rotated about ``z1``); ``0``: neither.
+    Vertical wins where both hold, as the closed form of Sect. 3.3 covers those poses.
+    """
+    Ts = np.asarray(Ts)
+    z, p, x = Ts[:, :3, 2], Ts[:, :3, 3], Ts[:, :3, 0]
+    vertical = (np.abs(np.abs(z[:, 2]) - 1.0) <= tol) & (np.abs(z[:, 0]) <= tol) & (np.abs(z[:, 1]) <= tol)
+    zaxis = (np.hypot(p[:, 0], p[:, 1]) <= tol) & (np.max(np.abs(x - [0.0, 0.0, -1.0]), axis=1) <= tol)
+    return np.where(vertical, 1, np.where(zaxis, 2, 0)).astype(np.int8)
+
+
 def family_of(T: np.ndarray, tol: float = FAMILY_TOL) -> str | None:
-    """``"vertical"``, ``"zaxis"`` or ``None`` for one (validated) pose."""
-    if abs(abs(T[2, 2]) - 1.0) <= tol and abs(T[0, 2]) <= tol and abs(T[1, 2]) <= tol:
-        return "vertical"
-    on_axis = math.hypot(T[0, 3], T[1, 3]) <= tol
-    if on_axis and np.max(np.abs(T[:3, 0] - [0.0, 0.0, -1.0])) <= tol:
-        return "zaxis"
-    return None
+    """``"vertical"``, ``"zaxis"`` or ``None`` for one (validated) pose (see :func:`family_codes`)."""
+    return FAMILIES[int(family_codes(np.asarray(T)[None], tol)[0])]
 
 
 def _t4(table, t1, t2, t3):

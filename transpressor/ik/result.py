@@ -1,7 +1,9 @@
-"""Result objects of the IK solvers."""
+"""Result objects of the IK solvers: one pose (:class:`IKResult`), many poses (:class:`IKBatch`)."""
 
 from __future__ import annotations
 
+import operator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -104,3 +106,160 @@ class IKResult:
                 )
             ],
         }
+
+
+class IKBatch(Sequence[IKResult]):
+    """All IK solutions of ``N`` poses, stored compactly (memory proportional to the solutions).
+
+    A read-only sequence of :class:`IKResult` (``len``, indexing incl. negative indices,
+    slicing, iteration): each result is built on access, as views into the shared arrays.
+    Vectorised users read the arrays directly; the solutions of pose ``i`` are the rows
+    ``offsets[i]:offsets[i + 1]`` of :attr:`q`, :attr:`residuals` and :attr:`labels`.
+
+    Unlike a ``list``, :attr:`count` is the array of per-pose solution counts (the
+    ``count(value)`` method of sequences makes no sense for results holding arrays).
+
+    Parameters
+    ----------
+    q : ``(total, 6)`` float, the solutions of all poses, pose by pose (see :class:`IKResult`).
+    residuals : ``(total,)`` float.
+    labels : ``(total, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b``.
+    offsets : ``(N + 1,)`` int, non-decreasing, ``offsets[0] = 0``, ``offsets[-1] = total``.
+    infinite : ``(N,)`` bool, the pose has a continuum of solutions (and no rows).
+    poses : ``(N, 3, 4)`` or ``(N, 4, 4)`` float, the targets (only the top three rows are kept).
+    method : solver of the poses not in ``names``.
+    names : ``{pose index: configuration names}`` of the poses solved in closed form
+        (method ``"analytic"``); their names come from the closed-form solver.
+    """
+
+    def __init__(self, q, residuals, labels, offsets, infinite, poses, method: str, names=None) -> None:
+        offsets = np.asarray(offsets, dtype=np.int64)
+        n = len(offsets) - 1
+        total = int(offsets[-1]) if n >= 0 else -1
+        checks = (
+            ("offsets", n >= 0 and offsets[0] == 0 and bool(np.all(np.diff(offsets) >= 0)), "start at 0 and not decrease"),
+            ("q", np.shape(q) == (total, 6), f"have shape ({total}, 6)"),
+            ("residuals", np.shape(residuals) == (total,), f"have shape ({total},)"),
+            ("labels", np.shape(labels) == (total, 4), f"have shape ({total}, 4)"),
+            ("infinite", np.shape(infinite) == (n,), f"have shape ({n},)"),
+            ("poses", np.shape(poses)[:1] == (n,) and np.shape(poses)[1:] in ((3, 4), (4, 4)), f"have shape ({n}, 3 or 4, 4)"),
+        )
+        for name, ok, what in checks:
+            if not ok:
+                raise ValueError(f"IKBatch: {name} must {what}")
+        self._q = np.asarray(q, dtype=float)
+        self._r = np.asarray(residuals, dtype=float)
+        self._labels = np.asarray(labels, dtype=np.int8)
+        self._offsets = offsets
+        self._infinite = np.asarray(infinite, dtype=bool)
+        self._poses = np.asarray(poses, dtype=float)[:, :3, :]
+        self._method = method
+        self._names = dict(names or {})
+
+    # ----------------------------------------------------------------- arrays
+    @property
+    def q(self) -> np.ndarray:
+        """``(total, 6)`` solutions of all poses, in pose order."""
+        return self._q
+
+    @property
+    def residuals(self) -> np.ndarray:
+        """``(total,)`` residual of each solution."""
+        return self._r
+
+    @property
+    def labels(self) -> np.ndarray:
+        """``(total, 4)`` int8 labels ``shoulder, elbow, sign_c3, sign_b`` of each solution."""
+        return self._labels
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """``(N + 1,)``: pose ``i`` owns the solution rows ``offsets[i]:offsets[i + 1]``."""
+        return self._offsets
+
+    @property
+    def count(self) -> np.ndarray:
+        """``(N,)`` number of isolated solutions of each pose (0 when infinite)."""
+        return np.diff(self._offsets)
+
+    @property
+    def infinite(self) -> np.ndarray:
+        """``(N,)`` bool: the pose has a continuum of solutions."""
+        return self._infinite
+
+    @property
+    def pose_index(self) -> np.ndarray:
+        """``(total,)`` index of the pose each solution belongs to."""
+        return np.repeat(np.arange(len(self)), self.count)
+
+    @property
+    def poses(self) -> np.ndarray:
+        """``(N, 4, 4)`` targets (a new array; rotations as projected onto SO(3) by the solver)."""
+        out = np.zeros((len(self), 4, 4))
+        out[:, :3, :] = self._poses
+        out[:, 3, 3] = 1.0
+        return out
+
+    @property
+    def method(self) -> str:
+        """Solver of the poses not solved in closed form."""
+        return self._method
+
+    # ----------------------------------------------------------------- sequence
+    def __len__(self) -> int:
+        return len(self._offsets) - 1
+
+    def _result(self, i: int) -> IKResult:
+        lo, hi = self._offsets[i], self._offsets[i + 1]
+        pose = np.zeros((4, 4))
+        pose[:3] = self._poses[i]
+        pose[3, 3] = 1.0
+        names = self._names.get(i)
+        return IKResult(
+            q=self._q[lo:hi], residuals=self._r[lo:hi], labels=self._labels[lo:hi], infinite=bool(self._infinite[i]),
+            method=self._method if names is None else "analytic", pose=pose, config_names=names,
+        )
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return self._take(index)
+        try:
+            i = operator.index(index)
+        except TypeError:
+            raise TypeError(f"IKBatch indices must be integers or slices, not {type(index).__name__}") from None
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"IKBatch index {i} out of range for {n} poses")
+        return self._result(i % n)
+
+    def __iter__(self) -> Iterator[IKResult]:
+        for i in range(len(self)):
+            yield self._result(i)
+
+    def _take(self, sl: slice) -> "IKBatch":
+        start, stop, step = sl.indices(len(self))
+        n = len(range(start, stop, step))
+        names = {}
+        for i, v in self._names.items():
+            k, rem = divmod(i - start, step)
+            if rem == 0 and 0 <= k < n:
+                names[k] = v
+        if step == 1:  # contiguous: views, no copy of the solutions
+            sel = slice(start, start + n)
+            offs = self._offsets[start : start + n + 1] - self._offsets[start]
+            rows = slice(self._offsets[start], self._offsets[start + n])
+        else:
+            sel = np.arange(start, stop, step)
+            cnt = self.count[sel]
+            offs = np.concatenate([[0], np.cumsum(cnt)])
+            # row r of the new batch is row r - offs[pose] of that pose's rows here
+            rows = np.repeat(self._offsets[sel] - offs[:-1], cnt) + np.arange(offs[-1])
+        return IKBatch(
+            self._q[rows], self._r[rows], self._labels[rows], offs, self._infinite[sel], self._poses[sel], self._method, names
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"IKBatch({len(self)} poses, {len(self._q)} solutions, {int(self._infinite.sum())} infinite, "
+            f"method={self._method!r}, {len(self._names)} in closed form)"
+        )

@@ -1,0 +1,191 @@
+"""Batch IK with memory proportional to the solutions found, and a streaming path.
+
+The compiled drivers (:func:`.exact.solve_batch_exact`, :func:`.sampling.solve_batch_sampling`)
+write into buffers of :data:`~.exact.MAX_SOL` = 32 rows per pose (room for any count: a 6R
+arm has at most 16 isolated solutions; random poses of the Transpressor have 8 on average).
+They are fed :data:`CHUNK` poses at a time and only the rows found are kept, so that
+scratch is bounded by the chunk and a result holds about 60 bytes per solution plus 105
+per pose (:class:`~.result.IKBatch`) instead of 1.8 KB per pose in buffers.
+"""
+
+from __future__ import annotations
+
+import numbers
+import sys
+from collections.abc import Iterable, Iterator
+
+import numpy as np
+
+from ..poses import as_pose_batch
+from .analytic import family_codes, solve_analytic_pose
+from .exact import solve_batch_exact
+from .labels import configuration_labels
+from .result import IKBatch
+from .sampling import solve_batch_sampling
+
+METHODS = ("auto", "exact", "analytic", "sampling")
+CHUNK = 8192  # poses per kernel call: 8192 x 32 rows x 7 floats = 14.7 MB of scratch
+
+
+def _check_args(method: str, n, chunk, methods=METHODS) -> None:
+    if method not in methods:
+        raise ValueError(f"unknown IK method {method!r}; choose one of {methods}")
+    if method == "sampling" and (isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 3):
+        raise ValueError(f"sampling needs n >= 3 circle samples (an integer), got {n!r}")
+    if isinstance(chunk, bool) or not isinstance(chunk, numbers.Integral) or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
+
+
+def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int):
+    """One compiled call on ``(m, 4, 4)`` poses: the 32-row buffers, compacted to the rows found."""
+    if method == "exact":
+        Q, R, cnt, inf = solve_batch_exact(np.ascontiguousarray(Ts), table)
+    else:
+        Q, R, cnt, inf = solve_batch_sampling(np.ascontiguousarray(Ts), table, int(n))
+    keep = np.arange(Q.shape[1])[None, :] < cnt[:, None]
+    return Q[keep], R[keep], cnt, inf
+
+
+class _Rows:
+    """Solution rows of a batch, grown chunk by chunk.
+
+    ``ndarray.resize`` reallocates in place where the allocator can (large blocks are
+    remapped, not copied), so the peak stays near the final size; the capacity follows the
+    rate of solutions per pose seen so far, so a copying allocator grows only a few times.
+    """
+
+    def __init__(self, n_poses: int, labels: bool = True) -> None:
+        self.n_poses = n_poses
+        self.used = 0
+        self.q = np.empty((0, 6))
+        self.r = np.empty(0)
+        self.labels = np.empty((0, 4), dtype=np.int8) if labels else None
+
+    def append(self, q: np.ndarray, r: np.ndarray, labels: np.ndarray | None, done: int) -> None:
+        """Add the rows of a chunk; ``done`` poses are solved after it."""
+        need = self.used + len(q)
+        if need > len(self.q):
+            projected = int(need / max(done, 1) * self.n_poses * 1.02)
+            self._resize(max(need, min(2 * need, projected)))
+        self.q[self.used : need] = q
+        self.r[self.used : need] = r
+        if self.labels is not None:
+            self.labels[self.used : need] = labels
+        self.used = need
+
+    def _resize(self, cap: int) -> None:
+        self.q.resize((cap, 6), refcheck=False)  # no views of these buffers exist before finish()
+        self.r.resize(cap, refcheck=False)
+        if self.labels is not None:
+            self.labels.resize((cap, 4), refcheck=False)
+
+    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        self._resize(self.used)
+        return self.q, self.r, self.labels
+
+
+def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK):
+    """Raw batch solve of validated ``(N, 4, 4)`` poses, compact, without result objects.
+
+    Returns ``(q, residuals, count, infinite)``: ``q`` ``(count.sum(), 6)`` holds the
+    solutions of pose ``i`` in rows ``offsets[i]:offsets[i + 1]`` with
+    ``offsets = np.concatenate([[0], np.cumsum(count)])``; ``residuals`` ``(count.sum(),)``;
+    ``count`` ``(N,)`` int64; ``infinite`` ``(N,)`` bool. (Before the batch layer it returned
+    the kernel's ``(N, 32, 6)`` buffers; only the first two entries changed.) Poses are not
+    validated here: use :func:`ik_batch` for user input.
+    """
+    _check_args(method, n, chunk, ("exact", "sampling"))
+    N = len(Ts)
+    rows = _Rows(N, labels=False)
+    count = np.zeros(N, dtype=np.int64)
+    infinite = np.zeros(N, dtype=bool)
+    for s in range(0, N, chunk):
+        e = min(s + chunk, N)
+        q, r, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n)
+        rows.append(q, r, None, e)
+    q, r, _ = rows.finish()
+    return q, r, count, infinite
+
+
+def _solve_chunk(table, T4, fam, numeric, n, first, names):
+    """Solutions of one chunk ``(m, 4, 4)``: closed forms where ``fam != 0``, the kernel elsewhere."""
+    closed = np.flatnonzero(fam)
+    if not closed.size:
+        return _kernel(table, T4, numeric, n)
+    rest = np.flatnonzero(fam == 0)
+    cnt = np.zeros(len(T4), dtype=np.int64)
+    inf = np.zeros(len(T4), dtype=bool)
+    if rest.size:
+        qn, rn, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n)
+    found = {}
+    for i in closed:
+        qa, ra, nm, inf[i] = solve_analytic_pose(table, T4[i])
+        cnt[i] = len(qa)
+        found[i] = qa, ra
+        names[first + int(i)] = tuple(sys.intern(s) for s in nm)  # a few distinct strings, shared
+    offs = np.concatenate([[0], np.cumsum(cnt)])
+    q = np.empty((offs[-1], 6))
+    r = np.empty(offs[-1])
+    if rest.size:
+        within = np.arange(len(qn)) - np.repeat(np.cumsum(cnt[rest]) - cnt[rest], cnt[rest])
+        dest = np.repeat(offs[rest], cnt[rest]) + within
+        q[dest], r[dest] = qn, rn
+    for i, (qa, ra) in found.items():
+        q[offs[i] : offs[i + 1]], r[offs[i] : offs[i + 1]] = qa, ra
+    return q, r, cnt, inf
+
+
+def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T") -> IKBatch:
+    """All IK solutions of each pose in ``T`` (``(N, 4, 4)``, or ``(4, 4)`` for one pose).
+
+    Methods as in :mod:`transpressor.ik`. The poses are validated first (``ValueError``
+    naming ``name[k]`` for the first bad one), then solved ``chunk`` at a time; the result
+    is an :class:`~.result.IKBatch` (a sequence of :class:`~.result.IKResult`).
+    """
+    _check_args(method, n, chunk)
+    Ts, _single = as_pose_batch(T, name)
+    N = len(Ts)
+    fam = family_codes(Ts) if method in ("auto", "analytic") else np.zeros(N, dtype=np.int8)
+    if method == "analytic" and not fam.all():
+        solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
+    poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
+    del Ts
+    numeric = "sampling" if method == "sampling" else "exact"
+    rows = _Rows(N)
+    offsets = np.zeros(N + 1, dtype=np.int64)
+    infinite = np.zeros(N, dtype=bool)
+    names: dict[int, tuple[str, ...]] = {}
+    T4 = np.zeros((min(chunk, N), 4, 4))
+    T4[:, 3, 3] = 1.0
+    for s in range(0, N, chunk):
+        e = min(s + chunk, N)
+        T4[: e - s, :3] = poses[s:e]
+        q, r, cnt, infinite[s:e] = _solve_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names)
+        offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
+        rows.append(q, r, configuration_labels(q, table), e)
+    q, r, labels = rows.finish()
+    return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
+
+
+def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK) -> Iterator[IKBatch]:
+    """Stream the IK solutions of many poses, one :class:`~.result.IKBatch` per chunk.
+
+    ``Ts`` is either a numpy array of poses, ``(N, 4, 4)`` (or ``(4, 4)``), solved and
+    yielded ``chunk`` poses at a time (a ``np.memmap`` streams from disk), or any other
+    iterable of pose arrays, ``(m, 4, 4)`` or ``(4, 4)`` each, yielding one batch per item.
+    Only the current chunk and its batch are held in memory. Each chunk is validated when
+    it is reached: a bad pose raises ``ValueError`` naming it as ``Ts[start:stop][k]``
+    (array) or ``Ts chunk j[k]`` (iterable), after the batches before it were yielded.
+    """
+    _check_args(method, n, chunk)
+    if isinstance(Ts, np.ndarray):
+        if Ts.ndim not in (2, 3) or Ts.shape[-2:] != (4, 4):
+            raise ValueError(f"Ts must have shape (4, 4) or (N, 4, 4), got {Ts.shape}")
+        arr = Ts[None] if Ts.ndim == 2 else Ts
+        starts = range(0, len(arr), chunk)
+        parts: Iterable = ((f"Ts[{s}:{min(s + chunk, len(arr))}]", arr[s : s + chunk]) for s in starts)
+    elif isinstance(Ts, Iterable):
+        parts = ((f"Ts chunk {j}", part) for j, part in enumerate(Ts))
+    else:
+        raise ValueError(f"Ts must be an array of poses or an iterable of pose arrays, got {type(Ts).__name__}")
+    return (ik_batch(table, part, method, n, chunk, name) for name, part in parts)
