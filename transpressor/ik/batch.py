@@ -18,7 +18,7 @@ import numpy as np
 
 from ..poses import as_pose_batch
 from .analytic import family_codes, solve_analytic_pose
-from .exact import solve_batch_exact
+from .exact import compact_into, solve_batch_exact
 from .labels import configuration_labels
 from .result import IKBatch
 from .sampling import solve_batch_sampling
@@ -37,13 +37,18 @@ def _check_args(method: str, n, chunk, methods=METHODS) -> None:
 
 
 def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int):
-    """One compiled call on ``(m, 4, 4)`` poses: the 32-row buffers, compacted to the rows found."""
+    """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``."""
     if method == "exact":
-        Q, R, cnt, inf = solve_batch_exact(np.ascontiguousarray(Ts), table)
-    else:
-        Q, R, cnt, inf = solve_batch_sampling(np.ascontiguousarray(Ts), table, int(n))
-    keep = np.arange(Q.shape[1])[None, :] < cnt[:, None]
-    return Q[keep], R[keep], cnt, inf
+        return solve_batch_exact(np.ascontiguousarray(Ts), table)
+    return solve_batch_sampling(np.ascontiguousarray(Ts), table, int(n))
+
+
+def _compact(Q, R, cnt):
+    """The rows found in the 32-row buffers, pose after pose."""
+    total = int(cnt.sum())
+    q, r = np.empty((total, 6)), np.empty(total)
+    compact_into(Q, R, cnt, q, r, 0)
+    return q, r
 
 
 class _Rows:
@@ -61,20 +66,30 @@ class _Rows:
         self.r = np.empty(0)
         self.labels = np.empty((0, 4), dtype=np.int8) if labels else None
 
-    def append(self, q: np.ndarray, r: np.ndarray, labels: np.ndarray | None, done: int) -> None:
-        """Add the rows of a chunk; ``done`` poses are solved after it."""
-        need = self.used + len(q)
+    def _reserve(self, rows: int, done: int) -> slice:
+        """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
+        need = self.used + rows
         if need > len(self.q):
             projected = int(need / max(done, 1) * self.n_poses * 1.02)
             self._resize(max(need, min(2 * need, projected)))
-        self.q[self.used : need] = q
-        self.r[self.used : need] = r
-        if self.labels is not None:
-            self.labels[self.used : need] = labels
+        sl = slice(self.used, need)
         self.used = need
+        return sl
+
+    def add_buffers(self, Q, R, cnt, done: int) -> slice:
+        """Add the rows found in a chunk's 32-row buffers (compacted straight into place)."""
+        sl = self._reserve(int(cnt.sum()), done)
+        compact_into(Q, R, cnt, self.q, self.r, sl.start)
+        return sl
+
+    def add(self, q, r, done: int) -> slice:
+        """Add compact rows."""
+        sl = self._reserve(len(q), done)
+        self.q[sl], self.r[sl] = q, r
+        return sl
 
     def _resize(self, cap: int) -> None:
-        self.q.resize((cap, 6), refcheck=False)  # no views of these buffers exist before finish()
+        self.q.resize((cap, 6), refcheck=False)  # no views of these buffers outlive a method call
         self.r.resize(cap, refcheck=False)
         if self.labels is not None:
             self.labels.resize((cap, 4), refcheck=False)
@@ -101,24 +116,22 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     infinite = np.zeros(N, dtype=bool)
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
-        q, r, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n)
-        rows.append(q, r, None, e)
+        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n)
+        rows.add_buffers(Q, R, count[s:e], e)
     q, r, _ = rows.finish()
     return q, r, count, infinite
 
 
-def _solve_chunk(table, T4, fam, numeric, n, first, names):
-    """Solutions of one chunk ``(m, 4, 4)``: closed forms where ``fam != 0``, the kernel elsewhere."""
-    closed = np.flatnonzero(fam)
-    if not closed.size:
-        return _kernel(table, T4, numeric, n)
+def _merge_chunk(table, T4, fam, numeric, n, first, names):
+    """Compact rows of a chunk ``(m, 4, 4)`` with closed forms where ``fam != 0``, the kernel elsewhere."""
     rest = np.flatnonzero(fam == 0)
     cnt = np.zeros(len(T4), dtype=np.int64)
     inf = np.zeros(len(T4), dtype=bool)
     if rest.size:
-        qn, rn, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n)
+        Q, R, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n)
+        qn, rn = _compact(Q, R, cnt[rest])
     found = {}
-    for i in closed:
+    for i in np.flatnonzero(fam):
         qa, ra, nm, inf[i] = solve_analytic_pose(table, T4[i])
         cnt[i] = len(qa)
         found[i] = qa, ra
@@ -160,9 +173,15 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
         T4[: e - s, :3] = poses[s:e]
-        q, r, cnt, infinite[s:e] = _solve_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names)
+        if fam[s:e].any():
+            q, r, cnt, infinite[s:e] = _merge_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names)
+            rows_found = rows.add(q, r, e)
+        else:
+            Q, R, cnt, infinite[s:e] = _kernel(table, T4[: e - s], numeric, n)
+            rows_found = rows.add_buffers(Q, R, cnt, e)
+            del Q, R  # free the chunk's scratch before the labels are computed
         offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
-        rows.append(q, r, configuration_labels(q, table), e)
+        rows.labels[rows_found] = configuration_labels(rows.q[rows_found], table)
     q, r, labels = rows.finish()
     return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
 

@@ -280,3 +280,18 @@ def solve_batch_exact(Ts, table):
     for k in range(Ts.shape[0]):
         cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k])
     return Q, R, cnt, inf
+
+
+@njit(cache=True)
+def compact_into(Q, R, cnt, q, r, start):
+    """Copy the first ``cnt[k]`` rows of each pose's buffer, pose after pose, into ``q[start:]``, ``r[start:]``.
+
+    Returns the row after the last one written; ``q`` and ``r`` must have room for ``cnt.sum()`` rows.
+    """
+    j = start
+    for k in range(cnt.shape[0]):
+        for i in range(cnt[k]):
+            q[j, :] = Q[k, i]
+            r[j] = R[k, i]
+            j += 1
+    return j
