@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 
+from .._jit import njit
 from ..dh import fk, frames, wrap_angle
 from .polish import RESIDUAL_TOL
 from .regional import planar_2r, regional_branch
@@ -46,6 +47,18 @@ FAMILY_TOL = 1e-12
 FAMILIES = (None, "vertical", "zaxis")  # names of the codes of :func:`family_codes`
 
 
+@njit(cache=True)
+def _family_kernel(Ts, tol):
+    out = np.zeros(Ts.shape[0], dtype=np.int8)
+    for k in range(Ts.shape[0]):
+        T = Ts[k]
+        if abs(abs(T[2, 2]) - 1.0) <= tol and abs(T[0, 2]) <= tol and abs(T[1, 2]) <= tol:
+            out[k] = 1
+        elif np.hypot(T[0, 3], T[1, 3]) <= tol and abs(T[0, 0]) <= tol and abs(T[1, 0]) <= tol and abs(T[2, 0] + 1.0) <= tol:
+            out[k] = 2
+    return out
+
+
 def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
     """Family of each (validated) pose of ``(N, 4, 4)`` as ``(N,)`` int8 codes into :data:`FAMILIES`.
 
@@ -53,11 +66,7 @@ def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
     axis with ``x_E = -z1`` (Eq. (endeffectorpose) rotated about ``z1``); ``0``: neither.
     Vertical wins where both hold, as the closed form of Sect. 3.3 covers those poses.
     """
-    Ts = np.asarray(Ts)
-    z, p, x = Ts[:, :3, 2], Ts[:, :3, 3], Ts[:, :3, 0]
-    vertical = (np.abs(np.abs(z[:, 2]) - 1.0) <= tol) & (np.abs(z[:, 0]) <= tol) & (np.abs(z[:, 1]) <= tol)
-    zaxis = (np.hypot(p[:, 0], p[:, 1]) <= tol) & (np.max(np.abs(x - [0.0, 0.0, -1.0]), axis=1) <= tol)
-    return np.where(vertical, 1, np.where(zaxis, 2, 0)).astype(np.int8)
+    return _family_kernel(np.ascontiguousarray(Ts, dtype=float), float(tol))
 
 
 def family_of(T: np.ndarray, tol: float = FAMILY_TOL) -> str | None:

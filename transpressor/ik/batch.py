@@ -70,7 +70,7 @@ class _Rows:
         """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
         need = self.used + rows
         if need > len(self.q):
-            projected = int(need / max(done, 1) * self.n_poses * 1.02)
+            projected = need if done >= self.n_poses else int(need / max(done, 1) * self.n_poses * 1.02)
             self._resize(max(need, min(2 * need, projected)))
         sl = slice(self.used, need)
         self.used = need
@@ -95,7 +95,8 @@ class _Rows:
             self.labels.resize((cap, 4), refcheck=False)
 
     def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        self._resize(self.used)
+        if len(self.q) != self.used:
+            self._resize(self.used)
         return self.q, self.r, self.labels
 
 

@@ -137,7 +137,7 @@ class IKBatch(Sequence[IKResult]):
         n = len(offsets) - 1
         total = int(offsets[-1]) if n >= 0 else -1
         checks = (
-            ("offsets", n >= 0 and offsets[0] == 0 and bool(np.all(np.diff(offsets) >= 0)), "start at 0 and not decrease"),
+            ("offsets", n >= 0 and offsets[0] == 0 and bool((offsets[1:] >= offsets[:-1]).all()), "start at 0 and not decrease"),
             ("q", np.shape(q) == (total, 6), f"have shape ({total}, 6)"),
             ("residuals", np.shape(residuals) == (total,), f"have shape ({total},)"),
             ("labels", np.shape(labels) == (total, 4), f"have shape ({total}, 4)"),
