@@ -42,8 +42,6 @@ from .regional import planar_2r, regional_branch
 from .wrist import wrist_angles
 
 FAMILY_TOL = 1e-12
-
-
 FAMILIES = (None, "vertical", "zaxis")  # names of the codes of :func:`family_codes`
 
 
@@ -64,7 +62,8 @@ def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
 
     ``1`` (vertical): ``z_E = +-z1`` within ``tol``; ``2`` (z1 axis): ``p_E`` on the ``z1``
     axis with ``x_E = -z1`` (Eq. (endeffectorpose) rotated about ``z1``); ``0``: neither.
-    Vertical wins where both hold, as the closed form of Sect. 3.3 covers those poses.
+    One compiled loop, so that a single pose (:func:`family_of`) and a batch are classified
+    by the same floating-point comparisons.
     """
     return _family_kernel(np.ascontiguousarray(Ts, dtype=float), float(tol))
 
