@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from .._jit import njit
 from ..dh import fk, frames, wrap_angle
 from .continua import axis_point_continuum, chain_reaches, reach_tol
 from .polish import RESIDUAL_TOL
@@ -48,16 +49,35 @@ from .regional import planar_2r, regional_branch
 from .wrist import wrist_angles
 
 FAMILY_TOL = 1e-12
+FAMILIES = (None, "vertical", "zaxis")  # names of the codes of :func:`family_codes`
+
+
+@njit(cache=True)
+def _family_kernel(Ts, tol):
+    out = np.zeros(Ts.shape[0], dtype=np.int8)
+    for k in range(Ts.shape[0]):
+        T = Ts[k]
+        if abs(abs(T[2, 2]) - 1.0) <= tol and abs(T[0, 2]) <= tol and abs(T[1, 2]) <= tol:
+            out[k] = 1
+        elif np.hypot(T[0, 3], T[1, 3]) <= tol and abs(T[0, 0]) <= tol and abs(T[1, 0]) <= tol and abs(T[2, 0] + 1.0) <= tol:
+            out[k] = 2
+    return out
+
+
+def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
+    """Family of each (validated) pose of ``(N, 4, 4)`` as ``(N,)`` int8 codes into :data:`FAMILIES`.
+
+    ``1`` (vertical): ``z_E = +-z1`` within ``tol``; ``2`` (z1 axis): ``p_E`` on the ``z1``
+    axis with ``x_E = -z1`` (Eq. (endeffectorpose) rotated about ``z1``); ``0``: neither.
+    One compiled loop, so that a single pose (:func:`family_of`) and a batch are classified
+    by the same floating-point comparisons.
+    """
+    return _family_kernel(np.ascontiguousarray(Ts, dtype=float), float(tol))
 
 
 def family_of(T: np.ndarray, tol: float = FAMILY_TOL) -> str | None:
-    """``"vertical"``, ``"zaxis"`` or ``None`` for one (validated) pose."""
-    if abs(abs(T[2, 2]) - 1.0) <= tol and abs(T[0, 2]) <= tol and abs(T[1, 2]) <= tol:
-        return "vertical"
-    on_axis = math.hypot(T[0, 3], T[1, 3]) <= tol
-    if on_axis and np.max(np.abs(T[:3, 0] - [0.0, 0.0, -1.0])) <= tol:
-        return "zaxis"
-    return None
+    """``"vertical"``, ``"zaxis"`` or ``None`` for one (validated) pose (see :func:`family_codes`)."""
+    return FAMILIES[int(family_codes(np.asarray(T)[None], tol)[0])]
 
 
 def _t4(table, t1, t2, t3):
