@@ -100,7 +100,8 @@ def test_sampling_batch_is_bit_identical_to_one_kernel_call(mixed):
     Q, R, cnt, inf = solve_batch_sampling(valid[:300], ROBOT.table, 50)
     q_ref, r_ref = _compact_reference(Q, R, cnt)
     b = ik_batch(ROBOT.table, Ts[:300], "sampling", n=50, chunk=64)  # validated (projected) once, as the reference
-    assert b.method == "sampling" and not b.infinite.any()
+    assert b.method == "sampling"
+    np.testing.assert_array_equal(b.infinite, inf)  # sampling flags continua too (ik/continua.py)
     np.testing.assert_array_equal(b.count, cnt)
     np.testing.assert_array_equal(b.q, q_ref)
     np.testing.assert_array_equal(b.residuals, r_ref)

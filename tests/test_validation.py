@@ -184,9 +184,9 @@ def test_solve_arrays_validates_its_arguments(robot):
         solve_arrays(robot.table, Ts[0])
     with pytest.raises(ValueError, match="table must be"):
         solve_arrays(np.zeros((6, 4)), Ts)
-    with pytest.raises(ValueError, match="n .* integer >= 3"):
+    with pytest.raises(ValueError, match="n >= 3 circle samples"):
         solve_arrays(robot.table, Ts, "sampling", 2)
-    with pytest.raises(ValueError, match="n .* integer >= 3"):
+    with pytest.raises(ValueError, match="n >= 3 circle samples"):
         robot.ik(Ts[0], method="sampling", n=10.5)
     with pytest.raises(ValueError, match="unknown batch IK method"):
         solve_arrays(robot.table, Ts, "auto")
