@@ -188,7 +188,7 @@ def test_solve_arrays_validates_its_arguments(robot):
         solve_arrays(robot.table, Ts, "sampling", 2)
     with pytest.raises(ValueError, match="n >= 3 circle samples"):
         robot.ik(Ts[0], method="sampling", n=10.5)
-    with pytest.raises(ValueError, match="unknown batch IK method"):
+    with pytest.raises(ValueError, match="unknown IK method .auto."):
         solve_arrays(robot.table, Ts, "auto")
     # A pose with a rounding-level rotation error is projected before solving.
     noisy = Ts.copy()
