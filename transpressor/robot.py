@@ -8,9 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import determinant, dh
+from . import cell, determinant, dh
 from .ik import IKResult, ik_batch
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
+from .limits import DEFAULT_LIMITS, apply_limits, as_limits
 from .urdf import generate_urdf
 
 
@@ -37,15 +38,35 @@ class Transpressor:
         Defaults are the paper's example ``a2=3, d4=2, a5=1/2``.
     d1 : float
         Base height (the paper uses ``d1 = 0`` for computations).
+    tool : 4x4 array, optional
+        ``T_flange_tcp``, the TCP in the flange frame ``T_E``. Default: the TCP is the flange.
+    base : 4x4 array, optional
+        ``T_world_base``, the DH base frame ``T_1`` in the world. Default: the world is ``T_1``.
+    limits : (6, 2) array, optional
+        Joint limits ``[lower, upper]`` used by ``ik(..., limits=...)`` by default; ``None``
+        means the generated URDF's ``+-2 pi``.
+    joint_offset, joint_sign : (6,) arrays, optional
+        A URDF's own joint convention: DH ``theta = joint_sign * q + joint_offset``
+        (set by :meth:`from_urdf`; default the identity).
+    source : optional
+        The URDF file the robot came from (:class:`transpressor.urdf_import.UrdfSource`);
+        :meth:`model` and :meth:`urdf` then use the user's file and meshes.
 
-    Joint vectors are DH angles in radians; poses are 4x4 homogeneous matrices of
-    ``T_E = T_7`` in the base frame ``T_1``.
+    Joint vectors are the robot's joint values in radians (DH angles unless a joint map is
+    set); poses are 4x4 homogeneous matrices of the TCP in the world (``base @ T_E @ tool``,
+    which is ``T_E = T_7`` in ``T_1`` without a tool and base). See :mod:`transpressor.cell`.
     """
 
     a2: float = 3.0
     d4: float = 2.0
     a5: float = 0.5
     d1: float = 0.0
+    tool: np.ndarray | None = field(default=None, repr=False)
+    base: np.ndarray | None = field(default=None, repr=False)
+    limits: np.ndarray | None = field(default=None, repr=False)
+    joint_offset: np.ndarray | None = field(default=None, repr=False)
+    joint_sign: np.ndarray | None = field(default=None, repr=False)
+    source: object | None = field(default=None, repr=False)
     table: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -54,9 +75,43 @@ class Transpressor:
         table = dh.dh_table(self.a2, self.d4, self.a5, self.d1)
         table.flags.writeable = False
         object.__setattr__(self, "table", table)
+        object.__setattr__(self, "tool", cell.as_transform(self.tool, "tool"))
+        object.__setattr__(self, "base", cell.as_transform(self.base, "base"))
+        object.__setattr__(self, "limits", None if self.limits is None else as_limits(self.limits))
+        for name, v in zip(("joint_offset", "joint_sign"), cell.as_joint_map(self.joint_offset, self.joint_sign)):
+            object.__setattr__(self, name, v)
 
     def __hash__(self) -> int:
-        return hash(self.params)
+        return hash(self.params) if not self.has_cell else hash(cell.hash_key(self))
+
+    def __eq__(self, other) -> bool:
+        # Value equality over the arrays too (the dataclass default would compare arrays elementwise).
+        return isinstance(other, Transpressor) and cell.hash_key(self) == cell.hash_key(other)
+
+    @property
+    def has_cell(self) -> bool:
+        """Whether a tool, base, limits, joint map or source file is set (else: the bare DH arm)."""
+        return cell.is_cell(self) or self.limits is not None or self.source is not None
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """``(6, 2)`` joint limits: :attr:`limits`, or the generated URDF's ``+-2 pi``."""
+        return DEFAULT_LIMITS if self.limits is None else self.limits
+
+    @classmethod
+    def from_urdf(cls, urdf, base_link: str | None = None, tip_link: str | None = None, **kw) -> "Transpressor":
+        """A Transpressor from any URDF of this family; see :func:`transpressor.urdf_import.from_urdf`."""
+        from .urdf_import import from_urdf
+
+        return from_urdf(urdf, base_link=base_link, tip_link=tip_link, **kw)
+
+    def to_dh(self, q) -> np.ndarray:
+        """DH angles ``theta = joint_sign * q + joint_offset`` of joint values ``q``."""
+        return cell.to_dh(self, q)
+
+    def from_dh(self, theta) -> np.ndarray:
+        """Joint values of DH angles, wrapped to ``(-pi, pi]``."""
+        return cell.from_dh(self, theta)
 
     @property
     def params(self) -> tuple[float, float, float, float]:
@@ -70,11 +125,16 @@ class Transpressor:
 
     # ----------------------------------------------------------------- kinematics
     def fk(self, q) -> np.ndarray:
-        """End-effector pose ``T_E``: ``(4, 4)`` for ``q`` of shape ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``."""
+        """End-effector pose ``T_E``: ``(4, 4)`` for ``q`` of shape ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``
+        (the TCP in the world, ``base @ T_E @ tool``, when a cell is set)."""
+        if cell.is_cell(self):
+            return cell.fk(self, q)
         return dh.fk(q, self.table)
 
     def frames(self, q) -> np.ndarray:
-        """Frames ``T_1..T_7``: ``(7, 4, 4)`` or ``(N, 7, 4, 4)``."""
+        """Frames ``T_1..T_7``: ``(7, 4, 4)`` or ``(N, 7, 4, 4)`` (in the world with a base; ``T_7`` is the flange)."""
+        if cell.is_cell(self):
+            return cell.frames(self, q)
         return dh.frames(q, self.table)
 
     def jacobian(self, q) -> np.ndarray:
@@ -86,15 +146,21 @@ class Transpressor:
         return frame_jacobians(self.model(), q)
 
     def det_jacobian(self, q) -> np.ndarray:
-        """Closed-form ``det J`` (paper Eq. (determinant)), vectorised over ``(N, 6)``."""
+        """Closed-form ``det J`` (paper Eq. (determinant)), vectorised over ``(N, 6)``
+        (times ``prod(joint_sign)`` with a joint map; tool and base do not change it)."""
+        if cell.is_cell(self):
+            return cell.det_sign(self) * determinant.det_jacobian(self.a2, self.d4, self.a5, self.to_dh(q))
         return determinant.det_jacobian(self.a2, self.d4, self.a5, q)
 
     def det_factors(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """The two factors ``(c3, B)`` with ``det J = -a2 * c3 * B``; aspects are classified by their signs."""
+        """The two factors ``(c3, B)`` with ``det J = -a2 * c3 * B``; aspects are classified by their signs.
+
+        With a joint map they are the factors at the DH angles (``det J`` gains ``prod(joint_sign)``)."""
+        q = self.to_dh(q) if cell.is_cell(self) else q
         return determinant.det_factor_c3(q), determinant.det_factor_bracket(self.a2, self.d4, self.a5, q)
 
     # ----------------------------------------------------------------- inverse kinematics
-    def ik(self, T, method: str = "auto", n: int = 50) -> "IKResult":
+    def ik(self, T, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None) -> "IKResult":
         """All IK solutions of one pose ``T`` (4x4); see :class:`~transpressor.ik.IKResult`.
 
         ``method="exact"`` finds every solution from the real roots of the circle-tangency
@@ -103,24 +169,41 @@ class Transpressor:
         form when the pose is in a family and ``"exact"`` otherwise; ``"sampling"`` is the
         paper's baseline with ``n`` circle samples. Unreachable poses give 0 solutions;
         bad input raises ``ValueError``.
+
+        With a tool or base, ``T`` is the TCP pose in the world and the solver runs on the
+        reduced flange pose (:mod:`transpressor.cell`). ``limits`` (``(6, 2)``; default
+        :attr:`limits` when set) keeps the solutions inside the limits; ``lifts=True`` returns
+        every ``2 pi`` lift inside them (default limits ``+-2 pi``), and ``seed`` marks the row
+        nearest to it: a :class:`~transpressor.limits.LimitedIKResult`.
         """
         if np.shape(T) != (4, 4):
             raise ValueError(f"T must have shape (4, 4), got {np.shape(T)}; use ik_batch for (N, 4, 4)")
-        return ik_batch(self.table, np.asarray(T)[None], method, n)[0]
+        return self.ik_batch(np.asarray(T)[None], method, n, limits, lifts, seed)[0]
 
-    def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "list[IKResult]":
-        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call."""
+    def ik_batch(self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None) -> "list[IKResult]":
+        """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call (options as :meth:`ik`)."""
         if np.ndim(Ts) != 3:
             raise ValueError(f"Ts must have shape (N, 4, 4), got {np.shape(Ts)}")
-        return ik_batch(self.table, Ts, method, n)
+        res = cell.ik_batch(self, Ts, method, n) if cell.is_cell(self) else ik_batch(self.table, Ts, method, n)
+        if limits is None and self.limits is None and not lifts and seed is None:
+            return res
+        lim = self.joint_limits if limits is None else limits
+        return [apply_limits(r, lim, lifts, seed) for r in res]
 
     # ----------------------------------------------------------------- models
     def urdf(self) -> str:
-        """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry)."""
+        """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry; with a
+        base the root link ``world``, with a tool a fixed link ``tcp``), or the user's file (:attr:`source`)."""
+        if self.source is not None:
+            return self.source.xml
+        if cell.is_cell(self):
+            return cell.cell_urdf(self.params, self.base, self.tool, self.joint_offset, self.joint_sign)
         return generate_urdf(self.a2, self.d4, self.a5, self.d1)
 
     def model(self) -> PinocchioModels:
-        """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s."""
+        """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s (frame of the TCP)."""
+        if cell.is_cell(self) or self.source is not None:
+            return cell.models(self)
         return transpressor_models(*self.params)
 
     def describe(self) -> str:

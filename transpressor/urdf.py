@@ -69,9 +69,39 @@ def _inertial(mass: float, size: float) -> str:
     )
 
 
-def generate_urdf(a2: float, d4: float, a5: float, d1: float, name: str = "transpressor") -> str:
-    """URDF text of the simplified Transpressor with the given DH parameters."""
+def _rpy(R: np.ndarray) -> tuple[float, float, float]:
+    """URDF roll-pitch-yaw of a rotation matrix (``R = Rz(y) Ry(p) Rx(r)``)."""
+    from scipy.spatial.transform import Rotation
+
+    return tuple(float(v) for v in Rotation.from_matrix(R).as_euler("xyz"))
+
+
+def _Rx(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _Rz(t: float) -> np.ndarray:
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def generate_urdf(
+    a2: float, d4: float, a5: float, d1: float, name: str = "transpressor",
+    base: np.ndarray | None = None, tool: np.ndarray | None = None, joint_offset=None, joint_sign=None,
+) -> str:
+    """URDF text of the simplified Transpressor with the given DH parameters.
+
+    Optional cell (see :mod:`transpressor.cell`): ``base`` adds a root link ``world`` with a
+    fixed joint ``base_joint`` to ``base_link``; ``tool`` adds a fixed link ``tcp`` on ``tool0``;
+    ``joint_offset``/``joint_sign`` make joint ``i`` turn about ``sign_i z`` from an origin
+    turned by ``Rz(offset_i)``, so that the URDF's joint value ``q_i`` is the DH angle
+    ``theta_i = sign_i q_i + offset_i`` (link frames stay ``T_i Rz(theta_i)``).
+    """
     from .dh import dh_table
+
+    offsets = np.zeros(6) if joint_offset is None else np.asarray(joint_offset, float)
+    signs = np.ones(6) if joint_sign is None else np.asarray(joint_sign, float)
 
     table = dh_table(a2, d4, a5, d1)
     scale = a2 + d4 + a5
@@ -84,6 +114,9 @@ def generate_urdf(a2: float, d4: float, a5: float, d1: float, name: str = "trans
 
     # base_link is T_1, the world frame of the paper; a pedestal shows where it is.
     ped_h = 0.25 * scale
+    if base is not None:
+        out.append('  <link name="world"/>\n  <joint name="base_joint" type="fixed">\n')
+        out.append(f'    <parent link="world"/><child link="base_link"/>\n    {_origin(base[:3, 3], _rpy(base[:3, :3]))}\n  </joint>\n')
     out.append('  <link name="base_link">\n')
     out.append(
         _visual_and_collision(
@@ -94,13 +127,17 @@ def generate_urdf(a2: float, d4: float, a5: float, d1: float, name: str = "trans
     out.append("  </link>\n")
 
     parent = "base_link"
-    parent_origin = _origin()
+    prev_xyz, prev_alpha = (0.0, 0.0, 0.0), 0.0
     for i in range(6):
         d, a, alpha = table[i, :3]
+        if offsets[i] != 0.0:  # the joint's zero turned by Rz(offset): Rx(alpha_{i-1}) Rz(offset_i)
+            parent_origin = _origin(prev_xyz, _rpy(_Rx(prev_alpha) @ _Rz(offsets[i])))
+        else:
+            parent_origin = _origin(prev_xyz, (prev_alpha, 0.0, 0.0))
         link = f"link{i + 1}"
         out.append(f'  <joint name="joint{i + 1}" type="revolute">\n')
         out.append(f'    <parent link="{parent}"/><child link="{link}"/>\n')
-        out.append(f'    {parent_origin}<axis xyz="0 0 1"/>\n')
+        out.append(f'    {parent_origin}<axis xyz="0 0 {"-1" if signs[i] < 0 else "1"}"/>\n')
         out.append(
             f'    <limit lower="{_f(-JOINT_LIMIT)}" upper="{_f(JOINT_LIMIT)}" effort="100.0" velocity="2.0"/>\n'
         )
@@ -125,10 +162,15 @@ def generate_urdf(a2: float, d4: float, a5: float, d1: float, name: str = "trans
         out.append(_inertial(1.0, scale / 4))
         out.append("  </link>\n")
         parent = link
+        prev_xyz, prev_alpha = (a, 0.0, d), alpha
         parent_origin = _origin((a, 0.0, d), (alpha, 0.0, 0.0))
 
     # tool0 = T_7: the last DH step has d6 = a6 = alpha6 = 0, so its origin is the identity.
     out.append('  <joint name="tool0_joint" type="fixed">\n')
     out.append(f'    <parent link="link6"/><child link="tool0"/>\n    {parent_origin}\n  </joint>\n')
-    out.append('  <link name="tool0"/>\n</robot>\n')
+    out.append('  <link name="tool0"/>\n')
+    if tool is not None:
+        out.append('  <joint name="tcp_joint" type="fixed">\n    <parent link="tool0"/><child link="tcp"/>\n')
+        out.append(f'    {_origin(tool[:3, 3], _rpy(tool[:3, :3]))}\n  </joint>\n  <link name="tcp"/>\n')
+    out.append("</robot>\n")
     return "".join(out)

@@ -1,0 +1,187 @@
+"""The robot in its cell: base and tool frames, and the joint map of a URDF's own conventions.
+
+World/TCP terms. A robot with ``base = T_world_base`` (the pose of the paper's DH frame ``T_1``
+in the world) and ``tool = T_flange_tcp`` (the TCP in the flange frame ``T_E = T_7``) reaches
+
+    T_world_tcp(q) = base @ T_E(theta) @ tool,    theta = joint_sign * q + joint_offset,
+
+where ``theta`` are the paper's DH angles and ``q`` the joint values of the robot's own URDF
+(:func:`transpressor.urdf_import.from_urdf` recovers sign and offset; both default to the
+identity map ``theta = q``). IK therefore reduces *exactly* to the flange problem
+``T_E = base^-1 T tool^-1`` (rigid inverses, no iteration), whose solutions ``theta`` map back
+to ``q = joint_sign * (theta - joint_offset)``, wrapped to ``(-pi, pi]``. The reduced pose, not
+the TCP pose, decides whether the closed-form families of Sect. 3.3/3.4 apply.
+
+Jacobians are unchanged in kind: rows ``(v, omega)`` of the TCP in world axes. ``det J`` does not
+see the base (a rotation of both blocks) nor the tool (moving the reference point adds a
+multiple of the ``omega`` rows to the ``v`` rows), so ``det J(q) = prod(joint_sign) * det J_DH(theta)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from functools import lru_cache
+
+import numpy as np
+
+from . import dh
+from .poses import as_pose_batch
+
+
+def as_transform(T, name: str) -> np.ndarray | None:
+    """``None`` or a fixed rigid transform validated like a pose (rotation projected onto SO(3)), read-only."""
+    if T is None:
+        return None
+    if np.shape(T) != (4, 4):
+        raise ValueError(f"{name} must be a 4x4 homogeneous transform, got shape {np.shape(T)}")
+    out = as_pose_batch(T, name)[0][0]
+    out.flags.writeable = False
+    return out
+
+
+def as_joint_map(offset, sign) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """Validate ``joint_offset`` (6 finite reals) and ``joint_sign`` (6 values in {-1, +1})."""
+    out = []
+    for name, v in (("joint_offset", offset), ("joint_sign", sign)):
+        if v is None:
+            out.append(None)
+            continue
+        a = np.array(v, dtype=float).reshape(-1)
+        if a.shape != (6,) or not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} must be 6 finite numbers, got {v!r}")
+        if name == "joint_sign" and not np.all(np.abs(a) == 1.0):
+            raise ValueError(f"joint_sign entries must be +1 or -1, got {v!r}")
+        a.flags.writeable = False
+        out.append(a)
+    return out[0], out[1]
+
+
+def inverse(T: np.ndarray) -> np.ndarray:
+    """Rigid inverse ``[R^T, -R^T p]`` of ``(..., 4, 4)`` transforms (exact transpose, no ``linalg.inv``)."""
+    out = np.zeros_like(T)
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _sign(robot) -> np.ndarray:
+    return np.ones(6) if robot.joint_sign is None else robot.joint_sign
+
+
+def _offset(robot) -> np.ndarray:
+    return np.zeros(6) if robot.joint_offset is None else robot.joint_offset
+
+
+def to_dh(robot, q) -> np.ndarray:
+    """DH angles ``theta = joint_sign * q + joint_offset`` of joint values ``q`` (``(6,)`` or ``(N, 6)``)."""
+    qs, single = dh.as_joint_batch(q)
+    th = qs * _sign(robot) + _offset(robot)
+    return th[0] if single else th
+
+
+def from_dh(robot, theta) -> np.ndarray:
+    """Joint values ``q = joint_sign * (theta - joint_offset)``, wrapped to ``(-pi, pi]``."""
+    ths, single = dh.as_joint_batch(theta, "theta")
+    q = dh.wrap_angle((ths - _offset(robot)) * _sign(robot))
+    return q[0] if single else q
+
+
+def to_world(robot, TE: np.ndarray) -> np.ndarray:
+    """Flange poses ``T_E`` (DH frame ``T_1``) to TCP poses in the world: ``base @ T_E @ tool``."""
+    out = TE if robot.base is None else robot.base @ TE
+    return out if robot.tool is None else out @ robot.tool
+
+
+def to_flange(robot, T: np.ndarray) -> np.ndarray:
+    """World TCP poses to flange poses in ``T_1``: ``base^-1 @ T @ tool^-1`` (the exact IK reduction)."""
+    out = T if robot.base is None else inverse(robot.base) @ T
+    return out if robot.tool is None else out @ inverse(robot.tool)
+
+
+def fk(robot, q) -> np.ndarray:
+    """TCP pose in the world, ``(4, 4)`` or ``(N, 4, 4)``."""
+    return to_world(robot, dh.fk(to_dh(robot, q), robot.table))
+
+
+def frames(robot, q) -> np.ndarray:
+    """DH frames ``T_1..T_7`` in world coordinates (``T_7`` is the flange, not the TCP)."""
+    fr = dh.frames(to_dh(robot, q), robot.table)
+    return fr if robot.base is None else robot.base @ fr
+
+
+def det_sign(robot) -> float:
+    """``prod(joint_sign)``: the factor between ``det J(q)`` and the paper's ``det J_DH(theta)``."""
+    return float(np.prod(_sign(robot)))
+
+
+def pose_residuals(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``|p(q) - p| + ||R(q) - R||_F`` of rows ``q`` against one TCP pose ``T``, in world terms."""
+    if len(q) == 0:
+        return np.zeros(0)
+    F = fk(robot, q)
+    return np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
+
+
+def ik_batch(robot, Ts, method: str = "auto", n: int = 50) -> list:
+    """All IKS of world TCP poses ``Ts`` ``(N, 4, 4)``: solved on the reduced flange poses.
+
+    Each result carries the joint values ``q`` of the robot (sorted again after the joint map),
+    the world TCP target as ``pose``, and residuals recomputed in world/TCP terms.
+    """
+    from .ik import ik_batch as dh_ik_batch
+
+    targets, _ = as_pose_batch(Ts)
+    flange = as_pose_batch(to_flange(robot, targets), "reduced flange pose")[0]
+    out = []
+    for T, res in zip(targets, dh_ik_batch(robot.table, flange, method, n)):
+        q = from_dh(robot, res.q) if len(res.q) else res.q
+        order = np.lexsort(q.T[::-1]) if len(q) else np.zeros(0, int)
+        names = None if res.config_names is None else tuple(res.config_names[i] for i in order)
+        out.append(
+            replace(res, q=q[order], residuals=pose_residuals(robot, q[order], T), labels=res.labels[order],
+                    pose=T, config_names=names)
+        )
+    return out
+
+
+def _key(a) -> tuple | None:
+    return None if a is None else tuple(float(x) for x in np.asarray(a).ravel())
+
+
+def models(robot):
+    """Cached Pinocchio models of the cell: from the robot's own URDF file when it came from one
+    (:attr:`source`), else from the generated URDF with the ``world`` base joint and ``tcp`` link."""
+    if robot.source is not None:
+        return robot.source.models()
+    return _generated_models(robot.params, _key(robot.base), _key(robot.tool), _key(robot.joint_offset), _key(robot.joint_sign))
+
+
+@lru_cache(maxsize=64)
+def _generated_models(params, base, tool, offset, sign):
+    from .pinocchio_model import models_from_urdf_string
+
+    xml = cell_urdf(params, base, tool, offset, sign)
+    return models_from_urdf_string(xml, tool_frame="tcp" if tool is not None else "tool0")
+
+
+def cell_urdf(params, base=None, tool=None, offset=None, sign=None) -> str:
+    """Generated URDF of a design with its cell (flat tuples as made by :func:`_key`, or ``None``)."""
+    from .urdf import generate_urdf
+
+    as44 = lambda t: None if t is None else np.array(t).reshape(4, 4)  # noqa: E731
+    return generate_urdf(*params, base=as44(base), tool=as44(tool), joint_offset=offset, joint_sign=sign)
+
+
+def is_cell(robot) -> bool:
+    """Whether the robot differs from the bare DH arm (a base, a tool or a joint map is set)."""
+    return any(x is not None for x in (robot.base, robot.tool, robot.joint_offset, robot.joint_sign))
+
+
+def hash_key(robot) -> tuple:
+    """Hashable value identity of a robot (its arrays as float tuples): equal robots, equal keys."""
+    return (
+        robot.params, _key(robot.tool), _key(robot.base), _key(robot.limits),
+        _key(robot.joint_offset), _key(robot.joint_sign), robot.source,
+    )
