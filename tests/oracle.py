@@ -16,7 +16,9 @@ def screw_model(robot):
     data = m.model.createData()
     pin.forwardKinematics(m.model, data, np.zeros(6))
     pin.updateFramePlacements(m.model, data)
-    w = np.array([data.oMi[i].rotation[:, 2] for i in range(1, 7)])
+    # Axis directions from Pinocchio's joint Jacobian (its angular rows), not an assumed local z:
+    # a URDF joint may turn about any axis of its frame.
+    w = pin.computeJointJacobians(m.model, data, np.zeros(6))[3:].T.copy()
     p = np.array([data.oMi[i].translation for i in range(1, 7)])
     M = data.oMf[m.tool_frame].homogeneous.copy()
     return w, p, M

@@ -15,10 +15,11 @@ Each relation is checked to ``tol`` (radians, and lengths relative to the arm's 
 file gets a ``ValueError`` naming the axis pair, the value found and the value expected. The
 DH frames then follow from the lines; the only freedom left (which way each ``z_i`` points,
 the base frame's origin on axis 1 and its ``x``, the flange's ``x``) is fixed canonically:
-``T_1`` sits at the foot of the perpendicular from ``base_link``'s origin to axis 1 with ``x_1``
-the projection of ``base_link``'s ``x``, ``x_E`` is the projection of the tip's ``x``, and among
-the axis directions consistent with ``a2, d4, a5 > 0`` the fewest flips against the file's axes
-win (ties: the smallest base, tool and offset angles). What remains is a joint map
+``T_1`` sits at the foot of the perpendicular from the origin of the robot's own base link (the
+parent of joint 1) to axis 1, with ``x_1`` the projection of that link's ``x``; ``x_E`` is the
+projection of the ``x`` of the robot's own flange link (the child of joint 6); and among the
+axis directions consistent with ``a2, d4, a5 > 0`` the simplest description wins (base and tool
+nearest the identity, then the smallest offsets, then the fewest flips against the file's axes). What remains is a joint map
 ``theta = joint_sign * q + joint_offset`` (``q`` the file's joint values), the ``base``
 ``T_base_link_T1`` and the ``tool`` ``T_E^-1 T_tip``; the result is checked against the file's
 own forward kinematics before it is returned.
@@ -107,7 +108,7 @@ def _load(urdf):
             raise ValueError(f"urdf must be URDF text or the path of a file, got {urdf!r}")
         text = path.read_text()
     try:
-        robot = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=False, load_meshes=False)
+        robot = yourdfpy.URDF.load(io.BytesIO(text.encode()), build_scene_graph=False, load_meshes=False)
     except Exception as exc:  # yourdfpy raises lxml and its own errors
         raise ValueError(f"cannot read the URDF: {exc}") from exc
     return robot, text, None if text is urdf else str(Path(urdf).resolve().parent)
@@ -158,12 +159,15 @@ def _default_tip(robot, base_link: str) -> str:
 
 def joint_lines(robot, chain):
     """Axis lines at ``q = 0`` in ``base_link`` coordinates: points ``(6, 3)``, unit directions ``(6, 3)``,
-    the tip pose, the joint names, axes in their joint frames and the chain's transforms for FK."""
+    the tip pose, the joint names, and at ``q = 0`` the poses of joint 1's parent link (the robot's own
+    base) and of joint 6's child link (its flange)."""
     T = np.eye(4)
-    pts, dirs, names = [], [], []
+    pts, dirs, names, T_ref = [], [], [], None
     for j in chain:
         if j.mimic is not None:
             raise ValueError(f"joint {j.name!r} mimics another joint; a Transpressor has 6 independent joints")
+        if j.type != "fixed" and T_ref is None:
+            T_ref = T.copy()  # the robot's own base link: the parent of joint 1
         T = T @ (np.eye(4) if j.origin is None else np.asarray(j.origin, float))
         if j.type == "fixed":
             continue
@@ -171,11 +175,12 @@ def joint_lines(robot, chain):
             raise ValueError(f"joint {j.name!r} is {j.type}; a Transpressor has 6 revolute joints")
         ax = np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), float)
         pts.append(T[:3, 3].copy())
+        T_link = T.copy()  # after the last one: the robot's own flange link (child of joint 6)
         dirs.append(T[:3, :3] @ (ax / np.linalg.norm(ax)))
         names.append(j.name)
     if len(names) != 6:
         raise ValueError(f"the chain has {len(names)} movable joints ({', '.join(names) or 'none'}); a Transpressor has 6")
-    return np.array(pts), np.array(dirs), T, tuple(names)
+    return np.array(pts), np.array(dirs), T, tuple(names), T_ref, T_link
 
 
 def file_fk(chain, q) -> np.ndarray:
@@ -278,8 +283,11 @@ def _perp_x(z, ref, alt):
     return _unit(v)
 
 
-def fit(p: np.ndarray, u: np.ndarray, T_tip: np.ndarray, tol: float = FIT_TOL) -> dict:
-    """DH design, base, tool and joint map of lines ``(p, u)`` and the tip pose at ``q = 0``."""
+def fit(p, u, T_tip, T_ref, T_link, tol: float = FIT_TOL) -> dict:
+    """DH design, base, tool and joint map of lines ``(p, u)`` and, at ``q = 0``, the tip pose, the
+    robot's own base link ``T_ref`` (``T_1`` is placed at the foot of the perpendicular from its
+    origin to axis 1, ``x_1`` along its projected ``x``) and its flange link ``T_link`` (``x_E``
+    along its projected ``x``)."""
     c = check_family(p, u, tol)
     s3 = math.copysign(1.0, u[1] @ u[2])  # z3 = z2 (alpha2 = 0)
     s4 = math.copysign(1.0, c["d4raw"])  # d4 > 0
@@ -288,15 +296,15 @@ def fit(p: np.ndarray, u: np.ndarray, T_tip: np.ndarray, tol: float = FIT_TOL) -
     for s1, s2, s5 in itertools.product((1.0, -1.0), repeat=3):
         s = np.array([s1, s2, s2 * s3, s4, s5, s5 * s56])
         z = u * s[:, None]
-        O1 = p[0] - (p[0] @ z[0]) * z[0]  # foot of the perpendicular from base_link's origin
+        O1 = p[0] + ((T_ref[:3, 3] - p[0]) @ z[0]) * z[0]  # foot of the perpendicular from T_ref's origin
         x = [
-            _perp_x(z[0], np.eye(3)[0], np.eye(3)[1]),
+            _perp_x(z[0], T_ref[:3, 0], T_ref[:3, 1]),
             _unit(np.cross(z[0], z[1])),  # alpha1 = +pi/2
             c["x3"],
             _unit(np.cross(z[3], z[2])),  # alpha3 = -pi/2
             _unit(np.cross(z[3], z[4])),  # alpha4 = +pi/2
             _unit(np.cross(z[5], z[4])),  # alpha5 = -pi/2
-            _perp_x(z[5], T_tip[:3, 0], T_tip[:3, 1]),
+            _perp_x(z[5], T_link[:3, 0], T_link[:3, 1]),
         ]
         theta0 = np.array([math.atan2(np.cross(x[i], x[i + 1]) @ z[i], x[i] @ x[i + 1]) for i in range(6)])
         base = np.eye(4)
@@ -307,7 +315,13 @@ def fit(p: np.ndarray, u: np.ndarray, T_tip: np.ndarray, tol: float = FIT_TOL) -
         from .cell import inverse
 
         tool = inverse(flange) @ T_tip
-        score = (int(np.sum(s < 0)), _rot_angle(base[:3, :3]) + _rot_angle(tool[:3, :3]) + float(np.abs(wrap_angle(theta0)).sum()))
+        # Simplest description first: base and tool closest to the identity, then the smallest
+        # offsets, then the fewest flipped axes (rounded so that rounding noise does not decide).
+        score = (
+            round(_rot_angle(base[:3, :3]) + _rot_angle(tool[:3, :3]), 9),
+            round(float(np.abs(wrap_angle(theta0)).sum()), 9),
+            int(np.sum(s < 0)),
+        )
         if best is None or score < best[0]:
             best = (score, dict(design=design, base=base, tool=tool, joint_offset=theta0, joint_sign=s))
     return best[1]
@@ -349,8 +363,8 @@ def from_urdf(
         base_link = roots[0]
     tip_link = tip_link or _default_tip(robot, base_link)
     chain = _chain(robot, base_link, tip_link)
-    p, u, T_tip, names = joint_lines(robot, chain)
-    f = fit(p, u, T_tip, tol)
+    p, u, T_tip, names, T_ref, T_link = joint_lines(robot, chain)
+    f = fit(p, u, T_tip, T_ref, T_link, tol)
     a2, d4, a5, d1 = f["design"]
     scale = a2 + d4 + a5 + abs(d1)
     off = np.where(np.abs(f["joint_offset"]) <= SNAP, 0.0, f["joint_offset"])
