@@ -32,6 +32,44 @@ def robot_options(f):
     return wrapper
 
 
+def cell_options(f):
+    """``--urdf FILE [--tip LINK]``, ``--tool X Y Z R P Y``, ``--base X Y Z R P Y``: the robot in its cell.
+
+    Goes below :func:`robot_options` (it rebuilds the ``robot`` that one made): ``--urdf`` replaces
+    the design options by the file's, ``--tool`` is the TCP in the flange (or in ``--tip``'s frame),
+    ``--base`` the robot's base (or the file's base link) in the world; poses are then TCP poses
+    in the world.
+    """
+
+    @click.option("--urdf", "urdf_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+                  help="Your robot: a URDF of the Transpressor family (refused with the reason otherwise).")
+    @click.option("--tip", "tip_link", default=None, metavar="LINK", help="With --urdf: the chain's end link (default: the leaf below 6 joints).")
+    @click.option("--tool", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="TCP in the flange frame (rpy in rad).")
+    @click.option("--base", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Robot base in the world (rpy in rad).")
+    @functools.wraps(f)
+    def wrapper(robot, urdf_file, tip_link, tool, base, **kw):
+        import dataclasses
+
+        ctx = click.get_current_context()
+        T_tool = None if tool is None else pose_from_xyz_rpy(tool[:3], tool[3:])
+        T_base = None if base is None else pose_from_xyz_rpy(base[:3], base[3:])
+        try:
+            if urdf_file is not None:
+                given = [n for n in ("a2", "d4", "a5", "d1") if ctx.get_parameter_source(n) != click.core.ParameterSource.DEFAULT]
+                if given:
+                    raise click.UsageError(f"--urdf gives the design; drop --{', --'.join(given)}")
+                robot = Transpressor.from_urdf(urdf_file, tip_link=tip_link, tool=T_tool, base=T_base)
+            elif tip_link is not None:
+                raise click.UsageError("--tip goes with --urdf")
+            elif T_tool is not None or T_base is not None:
+                robot = dataclasses.replace(robot, tool=T_tool, base=T_base)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint="--urdf" if urdf_file else "--tool/--base") from exc
+        return f(robot=robot, **kw)
+
+    return wrapper
+
+
 def pose_options(f):
     """The ways to give target poses; passed on as ``poses`` (``(N, 4, 4)``)."""
 
@@ -160,6 +198,7 @@ def urdf(robot: Transpressor, output: Path | None) -> None:
 
 @main.command()
 @robot_options
+@cell_options
 @pose_options
 @click.option(
     "--method",
@@ -188,6 +227,7 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 
 @main.command()
 @robot_options
+@cell_options
 @pose_options
 @click.option("--layout", type=click.Choice(["overlay", "grid"]), default="overlay", show_default=True)
 @click.option("--path", "path_ij", type=int, nargs=2, default=None, help="Animate the certified path between solutions I J.")
@@ -250,6 +290,7 @@ def _map_orientation(rpy, family) -> tuple[np.ndarray, str]:
 
 @main.command("map")
 @robot_options
+@cell_options
 @click.option("--plane", type=click.Choice(["xz", "yz", "xy"]), default="xz", show_default=True, help="Workspace slice plane.")
 @click.option("--offset", type=float, default=0.0, show_default=True, help="Position of the plane along its normal axis.")
 @click.option("--rpy", type=float, nargs=3, default=None, help="Fixed orientation (rad), R = Rz(y) Ry(p) Rx(r) [default 0.3 0.5 0.7].")
@@ -311,6 +352,7 @@ def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) 
 
 @main.command()
 @robot_options
+@cell_options
 @pose_options
 @click.option("--index", type=click.IntRange(min=0), default=0, show_default=True, help="Which pose of a --file with several (0-based).")
 @click.option("--json", "as_json", is_flag=True, help="Print the report as JSON (the schema of transpressor.cusp.cusp_report).")
@@ -321,6 +363,12 @@ def cusp(robot: Transpressor, poses: np.ndarray, index: int, as_json: bool, plot
     Default pose: the paper's pose (Eq. 1) at p_Ez = sqrt(5)."""
     from .cusp import cusp_report, format_report, plot_paths
 
+    if robot.joint_sign is not None or robot.joint_offset is not None:
+        import dataclasses
+
+        # The path certifier works on DH angles: analyse the same cell in DH joint coordinates.
+        robot = dataclasses.replace(robot, joint_offset=None, joint_sign=None, limits=None, source=None)
+        click.echo("note: the URDF's joint convention differs from the DH one; joint angles below are DH angles", err=True)
     if index >= len(poses):
         raise click.BadParameter(f"{index} is out of range: {len(poses)} pose(s) given", param_hint="--index")
     if len(poses) > 1:

@@ -50,6 +50,9 @@ class MapSpec:
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
     psi: float = 0.0
     label: str = field(default="", compare=False)
+    # The robot's cell (16 floats each, row-major; see transpressor.cell): poses are TCP poses in the world.
+    base: tuple[float, ...] | None = None
+    tool: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in ("workspace", "orientation"):
@@ -67,7 +70,8 @@ class MapSpec:
 
     def transpressor(self) -> Transpressor:
         a2, d4, a5, d1 = self.robot
-        return Transpressor(a2=a2, d4=d4, a5=a5, d1=d1)
+        as44 = lambda t: None if t is None else np.array(t).reshape(4, 4)  # noqa: E731
+        return Transpressor(a2=a2, d4=d4, a5=a5, d1=d1, base=as44(self.base), tool=as44(self.tool))
 
     def axes(self) -> tuple[np.ndarray, np.ndarray]:
         return np.linspace(*self.u[:2], int(self.u[2])), np.linspace(*self.v[:2], int(self.v[2]))
@@ -75,15 +79,29 @@ class MapSpec:
     def job(self) -> dict[str, Any]:
         d = asdict(self)
         d.pop("label")
+        for k in ("base", "tool"):  # absent without a cell: stores of earlier runs stay valid
+            if d[k] is None:
+                d.pop(k)
         return {"what": "count map", **d}
 
 
 def default_extent(robot: Transpressor, plane: str) -> tuple[float, float, float, float]:
     """``(u_lo, u_hi, v_lo, v_hi)``: a square of half-width ``a2 + d4 + a5`` about the shoulder."""
     r = 1.02 * (robot.a2 + robot.d4 + robot.a5)
-    c = np.array([0.0, 0.0, robot.d1])
+    c = _shoulder(robot)
     iu, iv, _ = PLANES[plane]
     return c[iu] - r, c[iu] + r, c[iv] - r, c[iv] + r
+
+
+def _shoulder(robot: Transpressor) -> np.ndarray:
+    """The shoulder ``(0, 0, d1)`` of ``T_1``, in the world."""
+    c = np.array([0.0, 0.0, robot.d1])
+    return c if robot.base is None else robot.base[:3, :3] @ c + robot.base[:3, 3]
+
+
+def _cell(robot: Transpressor) -> dict:
+    flat = lambda T: None if T is None else tuple(float(x) for x in np.asarray(T).ravel())  # noqa: E731
+    return {"base": flat(robot.base), "tool": flat(robot.tool)}
 
 
 def workspace_spec(
@@ -103,7 +121,7 @@ def workspace_spec(
         robot=(robot.a2, robot.d4, robot.a5, robot.d1), kind="workspace",
         u=(float(lo_u), float(hi_u), int(resolution)), v=(float(lo_v), float(hi_v), int(resolution)),
         plane=plane, offset=float(offset), rotation=tuple(float(x) for x in np.asarray(rotation, float).ravel()),
-        label=label,
+        label=label, **_cell(robot),
     )
 
 
@@ -113,7 +131,7 @@ def orientation_spec(robot: Transpressor, position, resolution: int = 200, psi: 
         robot=(robot.a2, robot.d4, robot.a5, robot.d1), kind="orientation",
         # An odd number of azimuths puts phi + pi on the grid too (z_E and -z_E give the same count).
         u=(-math.pi, math.pi, 2 * int(resolution) + 1), v=(0.0, math.pi, int(resolution)),
-        position=tuple(float(x) for x in position), psi=float(psi), label=label,
+        position=tuple(float(x) for x in position), psi=float(psi), label=label, **_cell(robot),
     )
 
 
@@ -143,7 +161,12 @@ def count_rows(arg: tuple[dict[str, Any], int, int]) -> dict[str, np.ndarray]:
     spec_dict, start, stop = arg
     spec = MapSpec(**spec_dict)
     Ts = slice_poses(spec, slice(start, stop))
-    _, _, cnt, inf = solve_arrays(spec.transpressor().table, Ts, "exact")
+    robot = spec.transpressor()
+    if spec.base is not None or spec.tool is not None:
+        from .cell import to_flange
+
+        Ts = np.ascontiguousarray(to_flange(robot, Ts))  # the IKS of a TCP pose are those of its flange pose
+    _, _, cnt, inf = solve_arrays(robot.table, Ts, "exact")
     shape = (stop - start, int(spec.u[2]))
     return {"count": cnt.astype(np.int8).reshape(shape), "infinite": inf.reshape(shape)}
 
@@ -206,6 +229,8 @@ def family_law(cmap: CountMap) -> tuple[str, np.ndarray] | None:
     spec = cmap.spec
     if spec.kind != "workspace" or abs(abs(np.asarray(spec.rotation).reshape(3, 3)[2, 2]) - 1) > 1e-12:
         return None
+    if spec.base is not None or spec.tool is not None:
+        return None  # the laws are stated for flange poses in T_1
     robot = spec.transpressor()
     T = slice_poses(spec, slice(None))
     rho = np.hypot(T[:, 0, 3], T[:, 1, 3])
@@ -221,6 +246,8 @@ def _zaxis_marks(cmap: CountMap) -> tuple[float, np.ndarray] | None:
     spec = cmap.spec
     R = np.asarray(spec.rotation).reshape(3, 3)
     if spec.kind != "workspace" or spec.plane == "xy" or abs(spec.offset) > 1e-12 or abs(R[2, 2]) > 1e-12:
+        return None
+    if spec.base is not None or spec.tool is not None:
         return None
     return 0.0, zaxis_borders(spec.transpressor())
 
@@ -259,7 +286,7 @@ def plot_map(cmap: CountMap, path) -> None:
     if spec.kind == "workspace":
         iu, iv, iw = PLANES[spec.plane]
         axes_names = "xyz"
-        base = np.array([0.0, 0.0, robot.d1])
+        base = _shoulder(robot)
         ax.plot([base[iu]], [base[iv]], "k^", ms=9, mec="w", label="base (shoulder)")
         handles.append(ax.lines[-1])
         if spec.plane != "xy" and abs(spec.offset) < 1e-12:

@@ -53,6 +53,8 @@ class UrdfSource:
     base_link: str
     tip_link: str
     joints: tuple[str, ...]
+    mount: tuple[float, ...] | None = None  # base_link in the world (16 floats), if the user gave one
+    tcp: tuple[float, ...] | None = None  # TCP in tip_link (16 floats), if the user gave one
 
     def models(self):
         """Pinocchio models of the file's sub-tree from ``base_link`` (cached), TCP frame ``tip_link``.
@@ -67,7 +69,8 @@ class UrdfSource:
 def _source_models(src: UrdfSource):
     from .pinocchio_model import models_from_urdf_string
 
-    return models_from_urdf_string(pinocchio_xml(src), tool_frame=src.tip_link, package_dirs=list(src.package_dirs))
+    tip = src.tip_link if src.tcp is None else "tcp"
+    return models_from_urdf_string(pinocchio_xml(src), tool_frame=tip, package_dirs=list(src.package_dirs))
 
 
 def pinocchio_xml(src: UrdfSource) -> str:
@@ -94,6 +97,17 @@ def pinocchio_xml(src: UrdfSource) -> str:
             j.set("type", "revolute")
             if j.find("limit") is None:
                 ET.SubElement(j, "limit", lower="-1e3", upper="1e3", effort="0", velocity="0")
+    from .urdf import _rpy
+
+    for flat, parent, child in ((src.mount, "world", src.base_link), (src.tcp, src.tip_link, "tcp")):
+        if flat is None:
+            continue
+        T = np.array(flat).reshape(4, 4)
+        j = ET.SubElement(root, "joint", name=f"{child}_mount_joint", type="fixed")
+        ET.SubElement(j, "parent", link=parent)
+        ET.SubElement(j, "child", link=child)
+        ET.SubElement(j, "origin", xyz=" ".join(repr(float(v)) for v in T[:3, 3]), rpy=" ".join(repr(v) for v in _rpy(T[:3, :3])))
+        ET.SubElement(root, "link", name=parent if child == src.base_link else child)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -332,7 +346,8 @@ def _snap(T: np.ndarray, scale: float):
 
 
 def from_urdf(
-    urdf, base_link: str | None = None, tip_link: str | None = None, package_dirs=None, tol: float = FIT_TOL
+    urdf, base_link: str | None = None, tip_link: str | None = None, package_dirs=None, tol: float = FIT_TOL,
+    tool=None, base=None,
 ):
     """A :class:`~transpressor.robot.Transpressor` from a URDF (path or XML text), read with yourdfpy.
 
@@ -347,6 +362,9 @@ def from_urdf(
         Folders that resolve ``package://`` meshes for the viewer (default: the file's folder).
     tol : float
         Tolerance of the family check: radians, and lengths relative to the arm's size.
+    tool, base : 4x4 arrays, optional
+        A TCP in the frame of ``tip_link``, and the pose of ``base_link`` in the world, added to
+        what the file says (the Pinocchio model gets a ``tcp`` link and a ``world`` root link).
 
     Returns a robot with ``joint_sign``/``joint_offset`` (so ``fk(q)`` takes the file's joint
     values), ``base``, ``tool`` (``None`` where they are the identity), ``limits`` from the file
@@ -370,16 +388,27 @@ def from_urdf(
     off = np.where(np.abs(f["joint_offset"]) <= SNAP, 0.0, f["joint_offset"])
     dirs = tuple(package_dirs or ()) + ((folder,) if folder else ())
     dirs = tuple(dict.fromkeys(dirs + tuple(os.path.dirname(d) for d in dirs if d)))
+    from .cell import as_transform
+
+    extra_tool, mount = as_transform(tool, "tool"), as_transform(base, "base")
+    f_tool = f["tool"] if extra_tool is None else f["tool"] @ extra_tool
+    f_base = f["base"] if mount is None else mount @ f["base"]
     out = Transpressor(
         a2=a2, d4=d4, a5=a5, d1=d1,
-        tool=_snap(f["tool"], scale), base=_snap(f["base"], scale), limits=_limits(chain),
+        tool=_snap(f_tool, scale), base=_snap(f_base, scale), limits=_limits(chain),
         joint_offset=None if not off.any() else off,
         joint_sign=None if np.all(f["joint_sign"] > 0) else f["joint_sign"],
-        source=UrdfSource(text, dirs, base_link, tip_link, names),
+        source=UrdfSource(
+            text, dirs, base_link, tip_link, names,
+            None if mount is None else tuple(mount.ravel().tolist()), None if extra_tool is None else tuple(extra_tool.ravel().tolist()),
+        ),
     )
     # The fit is exact up to rounding for a file in the family: confirm on the file's own FK.
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (8, 6))
-    err = float(np.max(np.abs(out.fk(q) - file_fk(chain, q))))
+    ref = file_fk(chain, q)
+    ref = ref if mount is None else mount @ ref
+    ref = ref if extra_tool is None else ref @ extra_tool
+    err = float(np.max(np.abs(out.fk(q) - ref)))
     if err > 1e3 * tol * scale:
         raise ValueError(f"not a Transpressor: the fitted model misses the file's forward kinematics by {err:.3g}")
     return out

@@ -22,6 +22,8 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
+from .cell import inverse
+from .limits import path_within_limits
 from .paths import find_path, sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
@@ -78,7 +80,9 @@ def _draw_target(vis, T, scale, prefix):
 
 
 def _draw_circle(vis, robot, T, prefix):
-    """The circle S of radius a5 about p_E in the x_E y_E plane (paper Fig. 3)."""
+    """The circle S of radius a5 about p_E in the x_E y_E plane (paper Fig. 3); ``T`` is the TCP
+    target, from which the flange pose ``T tool^-1`` (in the world) is taken."""
+    T = T if robot.tool is None else T @ inverse(robot.tool)
     phi = np.linspace(0, 2 * np.pi, 97)
     pts = T[:3, 3][:, None] + robot.a5 * (np.cos(phi) * T[:3, 0][:, None] + np.sin(phi) * T[:3, 1][:, None])
     vis[f"{prefix}/circle_S"].set_object(
@@ -154,11 +158,21 @@ def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames
     n = len(view.q)
     if not (0 <= i < n and 0 <= j < n) or i == j:
         raise ValueError(f"solution indices must be two different integers in [0, {n - 1}], got {i} and {j}")
-    result = find_path(robot, view.q[i], view.q[j])
+    # The certifier works on DH angles: with a URDF's joint map, search in theta (an affine change
+    # of joint coordinates keeps piecewise-linear paths piecewise linear) and map the waypoints back.
+    dh_robot = Transpressor(*robot.params)
+    result = find_path(dh_robot, robot.to_dh(view.q[i]), robot.to_dh(view.q[j]))
     if result.status != "certified":
         view.messages.append(f"no certified path between solutions {i} and {j}: {result.reason}")
         return False
-    qs = sample_polyline(result.certificate.waypoints, frames)
+    sign = 1.0 if robot.joint_sign is None else robot.joint_sign
+    offset = 0.0 if robot.joint_offset is None else robot.joint_offset
+    waypoints = (np.asarray(result.certificate.waypoints) - offset) * sign
+    waypoints += view.q[i] - waypoints[0]  # the same lift as the drawn solution
+    if not path_within_limits(waypoints, robot.joint_limits):
+        view.messages.append(f"the certified path between solutions {i} and {j} leaves the joint limits")
+        return False
+    qs = sample_polyline(waypoints, frames)
     v = view.visualizers[i]
     off = tf.translation_matrix(view.offsets[i])
     anim = meshcat.animation.Animation(default_framerate=30)
