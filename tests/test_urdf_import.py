@@ -246,3 +246,24 @@ def test_bad_chains_are_refused():
         Transpressor.from_urdf(ET.tostring(root, encoding="unicode"))
     with pytest.raises(ValueError, match="URDF text or the path"):
         Transpressor.from_urdf("/no/such/file.urdf")
+
+
+def test_a_changed_robot_leaves_the_file_model():
+    import dataclasses
+
+    from transpressor.pinocchio_model import frame_placements
+
+    r = Transpressor.from_urdf(VARIANTS["axes_flipped_with_offsets"][0])
+    q = random_q(10, 4)
+    moved = dataclasses.replace(r, tool=TOOL)  # no longer what the file says: the generated URDF stands in
+    assert r.model() is r.source.models() and moved.model() is not r.source.models()
+    for robot in (r, moved):
+        assert np.abs(frame_placements(robot.model(), q) - robot.fk(q)).max() <= 1e-12
+
+
+def test_limits_and_continuous_joints_round_trip_through_the_generated_urdf():
+    lim = np.array([[-1.0, 2.0], [-3.0, 3.0], [-np.inf, np.inf], [-6.0, 6.0], [-2.0, 0.5], [-4.0, 4.0]])
+    r = Transpressor(a2=2.0, d4=1.5, a5=0.3, limits=lim, base=BASE)
+    back = Transpressor.from_urdf(r.urdf())
+    np.testing.assert_array_equal(back.limits, lim)
+    assert np.abs(back.base - BASE).max() <= 1e-12 and np.allclose(back.params, r.params, atol=1e-12, rtol=0)

@@ -153,25 +153,39 @@ def _key(a) -> tuple | None:
 def models(robot):
     """Cached Pinocchio models of the cell: from the robot's own URDF file when it came from one
     (:attr:`source`), else from the generated URDF with the ``world`` base joint and ``tcp`` link."""
-    if robot.source is not None:
+    if uses_source(robot):
         return robot.source.models()
-    return _generated_models(robot.params, _key(robot.base), _key(robot.tool), _key(robot.joint_offset), _key(robot.joint_sign))
+    return _generated_models(
+        robot.params, _key(robot.base), _key(robot.tool), _key(robot.joint_offset), _key(robot.joint_sign), _key(robot.limits)
+    )
+
+
+def kinematic_key(robot) -> tuple:
+    """What the kinematics depend on: design, base, tool and joint map (as float tuples)."""
+    return (robot.params, _key(robot.base), _key(robot.tool), _key(robot.joint_offset), _key(robot.joint_sign))
+
+
+def uses_source(robot) -> bool:
+    """Whether the robot's model is its URDF file's: it came from one and still has the file's
+    kinematics (``dataclasses.replace`` with another tool, say, falls back to the generated URDF)."""
+    return robot.source is not None and robot.source.kinematics == kinematic_key(robot)
 
 
 @lru_cache(maxsize=64)
-def _generated_models(params, base, tool, offset, sign):
+def _generated_models(params, base, tool, offset, sign, limits=None):
     from .pinocchio_model import models_from_urdf_string
 
-    xml = cell_urdf(params, base, tool, offset, sign)
+    xml = cell_urdf(params, base, tool, offset, sign, limits)
     return models_from_urdf_string(xml, tool_frame="tcp" if tool is not None else "tool0")
 
 
-def cell_urdf(params, base=None, tool=None, offset=None, sign=None) -> str:
-    """Generated URDF of a design with its cell (flat tuples as made by :func:`_key`, or ``None``)."""
+def cell_urdf(params, base=None, tool=None, offset=None, sign=None, limits=None) -> str:
+    """Generated URDF of a design with its cell (arrays, flat tuples as made by :func:`_key`, or ``None``)."""
     from .urdf import generate_urdf
 
     as44 = lambda t: None if t is None else np.array(t).reshape(4, 4)  # noqa: E731
-    return generate_urdf(*params, base=as44(base), tool=as44(tool), joint_offset=offset, joint_sign=sign)
+    lim = None if limits is None else np.array(limits, dtype=float).reshape(6, 2)
+    return generate_urdf(*params, base=as44(base), tool=as44(tool), joint_offset=offset, joint_sign=sign, limits=lim)
 
 
 def is_cell(robot) -> bool:

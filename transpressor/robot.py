@@ -194,15 +194,15 @@ class Transpressor:
     def urdf(self) -> str:
         """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry; with a
         base the root link ``world``, with a tool a fixed link ``tcp``), or the user's file (:attr:`source`)."""
-        if self.source is not None:
+        if cell.uses_source(self):
             return self.source.xml
-        if cell.is_cell(self):
-            return cell.cell_urdf(self.params, self.base, self.tool, self.joint_offset, self.joint_sign)
+        if self.has_cell:
+            return cell.cell_urdf(self.params, self.base, self.tool, self.joint_offset, self.joint_sign, self.limits)
         return generate_urdf(self.a2, self.d4, self.a5, self.d1)
 
     def model(self) -> PinocchioModels:
         """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s (frame of the TCP)."""
-        if cell.is_cell(self) or self.source is not None:
+        if self.has_cell:
             return cell.models(self)
         return transpressor_models(*self.params)
 

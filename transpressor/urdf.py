@@ -89,6 +89,7 @@ def _Rz(t: float) -> np.ndarray:
 def generate_urdf(
     a2: float, d4: float, a5: float, d1: float, name: str = "transpressor",
     base: np.ndarray | None = None, tool: np.ndarray | None = None, joint_offset=None, joint_sign=None,
+    limits: np.ndarray | None = None,
 ) -> str:
     """URDF text of the simplified Transpressor with the given DH parameters.
 
@@ -96,7 +97,8 @@ def generate_urdf(
     fixed joint ``base_joint`` to ``base_link``; ``tool`` adds a fixed link ``tcp`` on ``tool0``;
     ``joint_offset``/``joint_sign`` make joint ``i`` turn about ``sign_i z`` from an origin
     turned by ``Rz(offset_i)``, so that the URDF's joint value ``q_i`` is the DH angle
-    ``theta_i = sign_i q_i + offset_i`` (link frames stay ``T_i Rz(theta_i)``).
+    ``theta_i = sign_i q_i + offset_i`` (link frames stay ``T_i Rz(theta_i)``). ``limits``
+    ``(6, 2)`` replaces the default ``+-2 pi`` (infinite bounds make the joint ``continuous``).
     """
     from .dh import dh_table
 
@@ -135,11 +137,14 @@ def generate_urdf(
         else:
             parent_origin = _origin(prev_xyz, (prev_alpha, 0.0, 0.0))
         link = f"link{i + 1}"
-        out.append(f'  <joint name="joint{i + 1}" type="revolute">\n')
+        lo, hi = (-JOINT_LIMIT, JOINT_LIMIT) if limits is None else limits[i]
+        kind = "continuous" if not (math.isfinite(lo) and math.isfinite(hi)) else "revolute"
+        out.append(f'  <joint name="joint{i + 1}" type="{kind}">\n')
         out.append(f'    <parent link="{parent}"/><child link="{link}"/>\n')
         out.append(f'    {parent_origin}<axis xyz="0 0 {"-1" if signs[i] < 0 else "1"}"/>\n')
         out.append(
-            f'    <limit lower="{_f(-JOINT_LIMIT)}" upper="{_f(JOINT_LIMIT)}" effort="100.0" velocity="2.0"/>\n'
+            f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="100.0" velocity="2.0"/>\n'
+            if kind == "revolute" else '    <limit effort="100.0" velocity="2.0"/>\n'
         )
         out.append("  </joint>\n")
         out.append(f'  <link name="{link}">\n')

@@ -55,6 +55,7 @@ class UrdfSource:
     joints: tuple[str, ...]
     mount: tuple[float, ...] | None = None  # base_link in the world (16 floats), if the user gave one
     tcp: tuple[float, ...] | None = None  # TCP in tip_link (16 floats), if the user gave one
+    kinematics: tuple | None = None  # transpressor.cell.kinematic_key of the robot fitted to the file
 
     def models(self):
         """Pinocchio models of the file's sub-tree from ``base_link`` (cached), TCP frame ``tip_link``.
@@ -393,16 +394,20 @@ def from_urdf(
     extra_tool, mount = as_transform(tool, "tool"), as_transform(base, "base")
     f_tool = f["tool"] if extra_tool is None else f["tool"] @ extra_tool
     f_base = f["base"] if mount is None else mount @ f["base"]
-    out = Transpressor(
+    kw = dict(
         a2=a2, d4=d4, a5=a5, d1=d1,
         tool=_snap(f_tool, scale), base=_snap(f_base, scale), limits=_limits(chain),
         joint_offset=None if not off.any() else off,
         joint_sign=None if np.all(f["joint_sign"] > 0) else f["joint_sign"],
-        source=UrdfSource(
-            text, dirs, base_link, tip_link, names,
-            None if mount is None else tuple(mount.ravel().tolist()), None if extra_tool is None else tuple(extra_tool.ravel().tolist()),
-        ),
     )
+    from .cell import kinematic_key
+
+    src = UrdfSource(
+        text, dirs, base_link, tip_link, names,
+        None if mount is None else tuple(mount.ravel().tolist()), None if extra_tool is None else tuple(extra_tool.ravel().tolist()),
+        kinematic_key(Transpressor(**kw)),
+    )
+    out = Transpressor(**kw, source=src)
     # The fit is exact up to rounding for a file in the family: confirm on the file's own FK.
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (8, 6))
     ref = file_fk(chain, q)
