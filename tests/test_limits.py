@@ -58,11 +58,8 @@ def test_lifts_under_2pi_limits_on_axes_4_and_6():
     lim[[3, 5]] = [-2 * PI, 2 * PI]
     res = r.ik(POSE, limits=lim, lifts=True)
     # Independent count: try every k in {-2..2}^6 by brute force.
-    brute = 0
-    for q in full.q:
-        for k in itertools.product(range(-2, 3), repeat=6):
-            v = q + 2 * PI * np.array(k)
-            brute += bool(np.all((v >= lim[:, 0]) & (v <= lim[:, 1])))
+    K = 2 * PI * np.array(list(itertools.product(range(-2, 3), repeat=6)))
+    brute = sum(int(np.all(((q + K) >= lim[:, 0]) & ((q + K) <= lim[:, 1]), axis=1).sum()) for q in full.q)
     assert full.count == 12 and res.count == brute == 4 * full.count
     d = np.abs(res.q[:, None, :] - res.q[None, :, :]).max(axis=2) + 10 * np.eye(res.count)
     assert d.min() > 1e-6, "duplicate lifts"
