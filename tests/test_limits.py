@@ -123,3 +123,32 @@ def test_bad_limits_and_seeds():
         r.ik(POSE, limits=[[-1, 1], [-1, 1], [1, -1], [-1, 1], [-1, 1], [-1, 1]])
     with pytest.raises(ValueError, match="seed"):
         r.ik(POSE, seed=[0.0] * 5)
+
+
+def test_certified_paths_in_joint_values_and_limits():
+    from transpressor.limits import find_path_within_limits
+    from transpressor.paths import find_path
+
+    r = Transpressor()
+    q = r.ik(paper_pose()).q
+    res, W, inside = find_path_within_limits(r, q[4], q[13])
+    assert res.status == "certified" and np.array_equal(W, find_path(r, q[4], q[13]).certificate.waypoints)
+    s = np.linspace(0, 1, 201)[:, None]
+    dense = np.concatenate([a + s * (b - a) for a, b in zip(W[:-1], W[1:])])
+    cut = np.full((6, 2), [-PI, PI])
+    cut[0, 1] = W[:, 0].max() - 0.01  # joint 1 stops short of the path's far end
+    seen = set()
+    for lim in (np.full((6, 2), [-2 * PI, 2 * PI]), np.full((6, 2), [-PI, PI]), cut):
+        got = find_path_within_limits(Transpressor(limits=lim), q[4], q[13])[2]
+        assert got == bool(np.all(within(dense, lim)))  # against a dense sample of the path
+        seen.add(got)
+    assert inside and seen == {True, False}
+    # A robot with a URDF joint map: the same change of solution, in the file's joint values.
+    flip = Transpressor(joint_sign=[1, -1, -1, 1, -1, 1], joint_offset=[0, 0.4, -1.3, 0, 2.0, 0])
+    qf = flip.from_dh(q[[4, 13]])
+    res, Wf, inside = find_path_within_limits(flip, qf[0], qf[1])
+    assert res.status == "certified" and np.abs(Wf[0] - qf[0]).max() == 0
+    assert np.abs(np.mod(flip.to_dh(Wf) - W + PI, 2 * PI) - PI).max() <= 1e-12
+    densef = np.concatenate([a + s * (b - a) for a, b in zip(Wf[:-1], Wf[1:])])
+    d = flip.det_jacobian(densef)
+    assert np.all(np.sign(d) == np.sign(d[0])) and np.abs(flip.fk(Wf[-1]) - flip.fk(qf[1])).max() <= 1e-12

@@ -59,6 +59,30 @@ def path_within_limits(waypoints, limits) -> bool:
     return bool(np.all(within(np.atleast_2d(waypoints), limits)))
 
 
+def find_path_within_limits(robot, q0, q1):
+    """:func:`transpressor.paths.find_path` between joint vectors of ``robot``, kept only inside its limits.
+
+    The certifier works on DH angles, so with a URDF's joint map the search runs on
+    ``theta = joint_sign * q + joint_offset`` (an affine change of coordinates maps piecewise-linear
+    paths to piecewise-linear paths, and ``det J`` only changes by ``prod(joint_sign)``) and the
+    waypoints are mapped back, on the lift of ``q0``. Returns ``(result, waypoints, inside)``:
+    the path finder's result, the waypoints in the robot's joint values (``None`` if none was
+    certified) and whether they lie inside :attr:`robot.joint_limits` (exact, :func:`path_within_limits`).
+    """
+    from .paths import find_path
+    from .robot import Transpressor
+
+    q0 = as_joint_batch(q0, "q0")[0][0]
+    result = find_path(Transpressor(*robot.params), robot.to_dh(q0), robot.to_dh(q1))
+    if result.status != "certified":
+        return result, None, False
+    sign = 1.0 if robot.joint_sign is None else robot.joint_sign
+    offset = 0.0 if robot.joint_offset is None else robot.joint_offset
+    W = (np.asarray(result.certificate.waypoints, dtype=float) - offset) * sign
+    W += q0 - W[0]  # a whole number of turns per joint (or rounding): det J is 2 pi periodic
+    return result, W, path_within_limits(W, robot.joint_limits)
+
+
 def lifts(q, limits) -> tuple[np.ndarray, np.ndarray]:
     """All ``2 pi`` lifts of each row of ``q`` inside ``limits``.
 

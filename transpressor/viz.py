@@ -23,8 +23,8 @@ import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
 from .cell import inverse
-from .limits import path_within_limits
-from .paths import find_path, sample_polyline
+from .limits import find_path_within_limits
+from .paths import sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
 
@@ -158,18 +158,11 @@ def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames
     n = len(view.q)
     if not (0 <= i < n and 0 <= j < n) or i == j:
         raise ValueError(f"solution indices must be two different integers in [0, {n - 1}], got {i} and {j}")
-    # The certifier works on DH angles: with a URDF's joint map, search in theta (an affine change
-    # of joint coordinates keeps piecewise-linear paths piecewise linear) and map the waypoints back.
-    dh_robot = Transpressor(*robot.params)
-    result = find_path(dh_robot, robot.to_dh(view.q[i]), robot.to_dh(view.q[j]))
+    result, waypoints, inside = find_path_within_limits(robot, view.q[i], view.q[j])
     if result.status != "certified":
         view.messages.append(f"no certified path between solutions {i} and {j}: {result.reason}")
         return False
-    sign = 1.0 if robot.joint_sign is None else robot.joint_sign
-    offset = 0.0 if robot.joint_offset is None else robot.joint_offset
-    waypoints = (np.asarray(result.certificate.waypoints) - offset) * sign
-    waypoints += view.q[i] - waypoints[0]  # the same lift as the drawn solution
-    if not path_within_limits(waypoints, robot.joint_limits):
+    if not inside:
         view.messages.append(f"the certified path between solutions {i} and {j} leaves the joint limits")
         return False
     qs = sample_polyline(waypoints, frames)
