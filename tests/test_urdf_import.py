@@ -267,3 +267,17 @@ def test_limits_and_continuous_joints_round_trip_through_the_generated_urdf():
     back = Transpressor.from_urdf(r.urdf())
     np.testing.assert_array_equal(back.limits, lim)
     assert np.abs(back.base - BASE).max() <= 1e-12 and np.allclose(back.params, r.params, atol=1e-12, rtol=0)
+
+
+def test_chain_ends_other_than_root_and_leaf():
+    from transpressor.pinocchio_model import frame_placements
+
+    xml = _add_base(_add_tool(URDF.read_text(), TOOL), BASE)
+    inner = Transpressor.from_urdf(xml, base_link="base_link", tip_link="tool0")  # the bare arm inside the cell
+    assert inner.base is None and inner.tool is None and np.allclose(inner.params, Transpressor().params, atol=1e-12)
+    q = random_q(10, 6)
+    assert np.abs(frame_placements(inner.model(), q) - Transpressor().fk(q)).max() <= 1e-12
+    outer = Transpressor.from_urdf(xml)
+    assert outer.source.tip_link == "my_tcp" and np.abs(outer.fk(q) - BASE @ Transpressor().fk(q) @ TOOL).max() <= 1e-12
+    with pytest.raises(ValueError, match="is not below"):
+        Transpressor.from_urdf(xml, base_link="link3", tip_link="link1")
