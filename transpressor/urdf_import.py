@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .cell import as_transform, inverse, kinematic_key
 from .dh import dh_table, fk as dh_fk, wrap_angle
 
 FIT_TOL = 1e-9
@@ -326,9 +327,7 @@ def fit(p, u, T_tip, T_ref, T_link, tol: float = FIT_TOL) -> dict:
         base[:3, :3] = np.column_stack([x[0], np.cross(z[0], x[0]), z[0]])
         base[:3, 3] = O1
         design = (c["a2"], float((c["o45"] - c["o34"]) @ z[3]), float((c["f6"] - c["f5"]) @ x[5]), float((c["o12"] - O1) @ z[0]))
-        flange = base @ dh_fk(theta0, dh_table(design[0], design[1], design[2], design[3]))
-        from .cell import inverse
-
+        flange = base @ dh_fk(theta0, dh_table(*design))
         tool = inverse(flange) @ T_tip
         # Simplest description first: base and tool closest to the identity, then the smallest
         # offsets, then the fewest flipped axes (rounded so that rounding noise does not decide).
@@ -389,8 +388,6 @@ def from_urdf(
     off = np.where(np.abs(f["joint_offset"]) <= SNAP, 0.0, f["joint_offset"])
     dirs = tuple(package_dirs or ()) + ((folder,) if folder else ())
     dirs = tuple(dict.fromkeys(dirs + tuple(os.path.dirname(d) for d in dirs if d)))
-    from .cell import as_transform
-
     extra_tool, mount = as_transform(tool, "tool"), as_transform(base, "base")
     f_tool = f["tool"] if extra_tool is None else f["tool"] @ extra_tool
     f_base = f["base"] if mount is None else mount @ f["base"]
@@ -400,8 +397,6 @@ def from_urdf(
         joint_offset=None if not off.any() else off,
         joint_sign=None if np.all(f["joint_sign"] > 0) else f["joint_sign"],
     )
-    from .cell import kinematic_key
-
     src = UrdfSource(
         text, dirs, base_link, tip_link, names,
         None if mount is None else tuple(mount.ravel().tolist()), None if extra_tool is None else tuple(extra_tool.ravel().tolist()),
