@@ -9,9 +9,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import determinant, dh
+from . import cell, determinant, dh
 from .ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
+from .limits import DEFAULT_LIMITS, apply_limits, as_limits
 from .urdf import generate_urdf
 from .validation import pose, pose_batch, real_array
 
@@ -47,13 +48,28 @@ class Transpressor:
         Defaults are the paper's example ``a2=3, d4=2, a5=1/2``.
     d1 : float
         Base height (the paper uses ``d1 = 0`` for computations).
+    tool : 4x4 array, optional
+        ``T_flange_tcp``, the TCP in the flange frame ``T_E``. Default: the TCP is the flange.
+    base : 4x4 array, optional
+        ``T_world_base``, the DH base frame ``T_1`` in the world. Default: the world is ``T_1``.
+    limits : (6, 2) array, optional
+        Joint limits ``[lower, upper]`` used by ``ik(..., limits=...)`` by default; ``None``
+        means the generated URDF's ``+-2 pi``.
+    joint_offset, joint_sign : (6,) arrays, optional
+        A URDF's own joint convention: DH ``theta = joint_sign * q + joint_offset``
+        (set by :meth:`from_urdf`; default the identity).
+    source : optional
+        The URDF file the robot came from (:class:`transpressor.urdf_import.UrdfSource`);
+        :meth:`model` and :meth:`urdf` then use the user's file and meshes.
 
     The lengths must satisfy ``MIN_REACH <= a2 + d4 + a5 + |d1| <= MAX_REACH`` (``1e-3`` to
     ``1e3``): the solvers' tolerances are absolute, so pick the length unit that makes the arm
     of size O(1) (metres for an industrial arm).
 
-    Joint vectors are DH angles in radians, ``(6,)`` or ``(N, 6)``; poses are 4x4 homogeneous
-    matrices of ``T_E = T_7`` in the base frame ``T_1``. Every method validates its input with
+    Joint vectors are the robot's joint values in radians (DH angles unless a joint map is
+    set), ``(6,)`` or ``(N, 6)``; poses are 4x4 homogeneous matrices of the TCP in the world
+    (``base @ T_E @ tool``, which is ``T_E = T_7`` in ``T_1`` without a tool and base; see
+    :mod:`transpressor.cell`). Every method validates its input with
     :mod:`transpressor.validation` (``ValueError`` naming the argument and its shape; integer
     arrays converted, bool/complex/masked refused; float32 poses tested at float32 precision).
     """
@@ -62,6 +78,12 @@ class Transpressor:
     d4: float = 2.0
     a5: float = 0.5
     d1: float = 0.0
+    tool: np.ndarray | None = field(default=None, repr=False)
+    base: np.ndarray | None = field(default=None, repr=False)
+    limits: np.ndarray | None = field(default=None, repr=False)
+    joint_offset: np.ndarray | None = field(default=None, repr=False)
+    joint_sign: np.ndarray | None = field(default=None, repr=False)
+    source: object | None = field(default=None, repr=False)
     table: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -79,9 +101,43 @@ class Transpressor:
         table = dh.dh_table(self.a2, self.d4, self.a5, self.d1)
         table.flags.writeable = False
         object.__setattr__(self, "table", table)
+        object.__setattr__(self, "tool", cell.as_transform(self.tool, "tool"))
+        object.__setattr__(self, "base", cell.as_transform(self.base, "base"))
+        object.__setattr__(self, "limits", None if self.limits is None else as_limits(self.limits))
+        for name, v in zip(("joint_offset", "joint_sign"), cell.as_joint_map(self.joint_offset, self.joint_sign)):
+            object.__setattr__(self, name, v)
 
     def __hash__(self) -> int:
-        return hash(self.params)
+        return hash(self.params) if not self.has_cell else hash(cell.hash_key(self))
+
+    def __eq__(self, other) -> bool:
+        # Value equality over the arrays too (the dataclass default would compare arrays elementwise).
+        return isinstance(other, Transpressor) and cell.hash_key(self) == cell.hash_key(other)
+
+    @property
+    def has_cell(self) -> bool:
+        """Whether a tool, base, limits, joint map or source file is set (else: the bare DH arm)."""
+        return cell.is_cell(self) or self.limits is not None or self.source is not None
+
+    @property
+    def joint_limits(self) -> np.ndarray:
+        """``(6, 2)`` joint limits: :attr:`limits`, or the generated URDF's ``+-2 pi``."""
+        return DEFAULT_LIMITS if self.limits is None else self.limits
+
+    @classmethod
+    def from_urdf(cls, urdf, base_link: str | None = None, tip_link: str | None = None, **kw) -> "Transpressor":
+        """A Transpressor from any URDF of this family; see :func:`transpressor.urdf_import.from_urdf`."""
+        from .urdf_import import from_urdf
+
+        return from_urdf(urdf, base_link=base_link, tip_link=tip_link, **kw)
+
+    def to_dh(self, q) -> np.ndarray:
+        """DH angles ``theta = joint_sign * q + joint_offset`` of joint values ``q``."""
+        return cell.to_dh(self, q)
+
+    def from_dh(self, theta) -> np.ndarray:
+        """Joint values of DH angles, wrapped to ``(-pi, pi]``."""
+        return cell.from_dh(self, theta)
 
     @property
     def params(self) -> tuple[float, float, float, float]:
@@ -95,11 +151,16 @@ class Transpressor:
 
     # ----------------------------------------------------------------- kinematics
     def fk(self, q) -> np.ndarray:
-        """End-effector pose ``T_E``: ``(4, 4)`` for ``q`` of shape ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``."""
+        """End-effector pose ``T_E``: ``(4, 4)`` for ``q`` of shape ``(6,)``, ``(N, 4, 4)`` for ``(N, 6)``
+        (the TCP in the world, ``base @ T_E @ tool``, when a cell is set)."""
+        if cell.is_cell(self):
+            return cell.fk(self, q)
         return dh.fk(q, self.table)
 
     def frames(self, q) -> np.ndarray:
-        """Frames ``T_1..T_7``: ``(7, 4, 4)`` or ``(N, 7, 4, 4)``."""
+        """Frames ``T_1..T_7``: ``(7, 4, 4)`` or ``(N, 7, 4, 4)`` (in the world with a base; ``T_7`` is the flange)."""
+        if cell.is_cell(self):
+            return cell.frames(self, q)
         return dh.frames(q, self.table)
 
     def jacobian(self, q) -> np.ndarray:
@@ -111,15 +172,21 @@ class Transpressor:
         return frame_jacobians(self.model(), q)
 
     def det_jacobian(self, q) -> np.ndarray:
-        """Closed-form ``det J`` (paper Eq. (determinant)), vectorised over ``(N, 6)``."""
+        """Closed-form ``det J`` (paper Eq. (determinant)), vectorised over ``(N, 6)``
+        (times ``prod(joint_sign)`` with a joint map; tool and base do not change it)."""
+        if cell.is_cell(self):
+            return cell.det_sign(self) * determinant.det_jacobian(self.a2, self.d4, self.a5, self.to_dh(q))
         return determinant.det_jacobian(self.a2, self.d4, self.a5, q)
 
     def det_factors(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """The two factors ``(c3, B)`` with ``det J = -a2 * c3 * B``; aspects are classified by their signs."""
+        """The two factors ``(c3, B)`` with ``det J = -a2 * c3 * B``; aspects are classified by their signs.
+
+        With a joint map they are the factors at the DH angles (``det J`` gains ``prod(joint_sign)``)."""
+        q = self.to_dh(q) if cell.is_cell(self) else q
         return determinant.det_factor_c3(q), determinant.det_factor_bracket(self.a2, self.d4, self.a5, q)
 
     # ----------------------------------------------------------------- inverse kinematics
-    def ik(self, T, method: str = "auto", n: int = 50) -> "IKResult":
+    def ik(self, T, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None) -> "IKResult":
         """All IK solutions of one pose ``T`` (4x4); see :class:`~transpressor.ik.IKResult`.
 
         ``method="exact"`` finds every solution from the real roots of the circle-tangency
@@ -133,24 +200,38 @@ class Transpressor:
         SO(3) in float64 (``IKResult.pose``). A float32 ``T`` is accepted at float32
         precision, so the FK of the solutions matches the float32 numbers only to about
         ``1e-6``, as closely as those numbers describe a pose at all.
+
+        With a tool or base, ``T`` is the TCP pose in the world and the solver runs on the
+        reduced flange pose (:mod:`transpressor.cell`). ``limits`` (``(6, 2)``; default
+        :attr:`limits` when set) keeps the solutions inside the limits; ``lifts=True`` returns
+        every ``2 pi`` lift inside them (default limits ``+-2 pi``), and ``seed`` marks the row
+        nearest to it: a :class:`~transpressor.limits.LimitedIKResult`.
         """
         if real_array(T, "T").shape != (4, 4):
             raise ValueError(f"T must have shape (4, 4), got {real_array(T, 'T').shape}; use ik_batch for (N, 4, 4)")
-        return ik_batch(self.table, pose(T, "T")[None], method, n)[0]
+        return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
 
-    def ik_batch(self, Ts, method: str = "auto", n: int = 50) -> "IKBatch":
+    def ik_batch(self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None) -> "IKBatch | list[IKResult]":
         """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call
-        (validation and precision as in :meth:`ik`).
+        (validation, precision and options as in :meth:`ik`).
 
         Returns an :class:`~transpressor.ik.IKBatch`: a sequence of one
         :class:`~transpressor.ik.IKResult` per pose (built on access) over compact arrays
         (``.q``, ``.residuals``, ``.offsets``, ``.count``, ``.infinite``, ``.pose_index``),
-        about 60 bytes per solution plus 105 per pose. For inputs too large to hold all
-        results at once, stream them with :meth:`ik_iter`.
+        about 60 bytes per solution plus 105 per pose; a list of results for a cell (tool,
+        base or joint map) or with limits. For inputs too large to hold all results at once,
+        stream them with :meth:`ik_iter`.
         """
         if real_array(Ts, "Ts").shape == (4, 4):
             raise ValueError("Ts must have shape (N, 4, 4), got (4, 4); use ik for one pose")
-        return ik_batch(self.table, Ts, method, n, name="Ts")
+        if cell.is_cell(self):
+            res = cell.ik_batch(self, pose_batch(Ts, "Ts", allow_single=False)[0], method, n)
+        else:
+            res = ik_batch(self.table, Ts, method, n, name="Ts")
+        if limits is None and self.limits is None and not lifts and seed is None:
+            return res
+        lim = self.joint_limits if limits is None else limits
+        return [apply_limits(r, lim, lifts, seed) for r in res]
 
     def ik_iter(self, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK) -> "Iterator[IKBatch]":
         """Stream the IK solutions of many poses: one :class:`~transpressor.ik.IKBatch` per chunk.
@@ -158,17 +239,27 @@ class Transpressor:
         ``Ts`` is an ``(N, 4, 4)`` array (a ``np.memmap`` works), yielded ``chunk`` poses at
         a time, or an iterable of ``(m, 4, 4)`` pose arrays, one batch per item; only the
         current chunk is in memory. Bad arguments raise ``ValueError`` at once, a bad pose
-        when its chunk is reached (see :func:`transpressor.ik.ik_iter`).
+        when its chunk is reached (see :func:`transpressor.ik.ik_iter`). A cell or a robot with
+        limits streams :meth:`ik_batch`'s results chunk by chunk the same way.
         """
+        if cell.is_cell(self) or self.limits is not None:
+            return ik_iter(self.table, Ts, method, n, chunk, solve=lambda part, name: self.ik_batch(part, method, n))
         return ik_iter(self.table, Ts, method, n, chunk)
 
     # ----------------------------------------------------------------- models
     def urdf(self) -> str:
-        """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry)."""
+        """URDF text of this design (revolute joints, ``tool0`` at ``T_E``, primitive geometry; with a
+        base the root link ``world``, with a tool a fixed link ``tcp``), or the user's file (:attr:`source`)."""
+        if cell.uses_source(self):
+            return self.source.xml
+        if self.has_cell:
+            return cell.cell_urdf(self.params, self.base, self.tool, self.joint_offset, self.joint_sign, self.limits)
         return generate_urdf(self.a2, self.d4, self.a5, self.d1)
 
     def model(self) -> PinocchioModels:
-        """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s."""
+        """Cached Pinocchio ``Model`` with visual and collision ``GeometryModel``s (frame of the TCP)."""
+        if self.has_cell:
+            return cell.models(self)
         return transpressor_models(*self.params)
 
     def describe(self) -> str:

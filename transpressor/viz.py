@@ -23,7 +23,9 @@ import pinocchio as pin
 from meshcat.visualizer import ViewerWindow
 from pinocchio.visualize import MeshcatVisualizer
 
-from .paths import find_path, sample_polyline
+from .cell import inverse
+from .limits import find_path_within_limits
+from .paths import sample_polyline
 from .robot import Transpressor
 from .singularity import aspect_class, class_index
 from .validation import index_pair, pose
@@ -103,7 +105,9 @@ def _draw_target(vis, T, scale, prefix):
 
 
 def _draw_circle(vis, robot, T, prefix):
-    """The circle S of radius a5 about p_E in the x_E y_E plane (paper Fig. 3)."""
+    """The circle S of radius a5 about p_E in the x_E y_E plane (paper Fig. 3); ``T`` is the TCP
+    target, from which the flange pose ``T tool^-1`` (in the world) is taken."""
+    T = T if robot.tool is None else T @ inverse(robot.tool)
     phi = np.linspace(0, 2 * np.pi, 97)
     pts = T[:3, 3][:, None] + robot.a5 * (np.cos(phi) * T[:3, 0][:, None] + np.sin(phi) * T[:3, 1][:, None])
     vis[f"{prefix}/circle_S"].set_object(
@@ -187,11 +191,14 @@ def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames
     n = len(view.q)
     if not (0 <= i < n and 0 <= j < n) or i == j:
         raise ValueError(f"solution indices must be two different integers in [0, {n - 1}], got {i} and {j}")
-    result = find_path(robot, view.q[i], view.q[j])
+    result, waypoints, inside = find_path_within_limits(robot, view.q[i], view.q[j])
     if result.status != "certified":
         view.messages.append(f"no certified path between solutions {i} and {j}: {result.reason}")
         return False
-    qs = sample_polyline(result.certificate.waypoints, frames)
+    if not inside:
+        view.messages.append(f"the certified path between solutions {i} and {j} leaves the joint limits")
+        return False
+    qs = sample_polyline(waypoints, frames)
     v = view.visualizers[i]
     off = tf.translation_matrix(view.offsets[i])
     anim = meshcat.animation.Animation(default_framerate=30)

@@ -204,7 +204,7 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
 
 
-def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK) -> Iterator[IKBatch]:
+def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, solve=None) -> Iterator[IKBatch]:
     """Stream the IK solutions of many poses, one :class:`~.result.IKBatch` per chunk.
 
     ``Ts`` is either a numpy array of poses, ``(N, 4, 4)`` (or ``(4, 4)``), solved and
@@ -215,6 +215,11 @@ def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int
     (array) or ``Ts chunk j[k]`` (iterable), after the batches before it were yielded.
     """
     _check_args(method, n, chunk)
+    if solve is None:  # a robot with a tool, base or limits passes its own batch solve
+
+        def solve(part, name):
+            return ik_batch(table, part, method, n, chunk, name)
+
     if isinstance(Ts, np.ndarray):
         if Ts.ndim not in (2, 3) or Ts.shape[-2:] != (4, 4):
             raise ValueError(f"Ts must have shape (4, 4) or (N, 4, 4), got {Ts.shape}")
@@ -225,4 +230,4 @@ def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int
         parts = ((f"Ts chunk {j}", part) for j, part in enumerate(Ts))
     else:
         raise ValueError(f"Ts must be an array of poses or an iterable of pose arrays, got {type(Ts).__name__}")
-    return (ik_batch(table, part, method, n, chunk, name) for name, part in parts)
+    return (solve(np.asarray(part).reshape(-1, 4, 4) if np.shape(part) == (4, 4) else part, name) for name, part in parts)
