@@ -126,3 +126,15 @@ def test_frames_are_in_world_terms_with_a_base():
     for i in range(6):
         assert np.abs(d.oMi[i + 1].translation - F[0, i, :3, 3]).max() <= 1e-12
     assert np.abs(frame_jacobians(m, q) - r.jacobian(q)).max() == 0.0
+
+
+def test_ik_iter_of_a_cell_streams_the_world_tcp_solutions():
+    robot = Transpressor(tool=pose_from_xyz_rpy([0.05, 0.02, 0.2], [0.1, 0, 0]), base=pose_from_xyz_rpy([1, 0.5, 0], [0, 0, 0.7]))
+    Ts = robot.fk(random_q(12, 5))
+    whole = robot.ik_batch(Ts)
+    streamed = [r for b in robot.ik_iter(Ts, chunk=5) for r in b]
+    assert len(streamed) == len(whole) == 12
+    for a, b, T in zip(whole, streamed, Ts):
+        np.testing.assert_array_equal(a.q, b.q)
+        assert b.count >= 1 and np.all(b.residuals <= 1e-12)
+        np.testing.assert_allclose(robot.fk(b.q), np.broadcast_to(T, (b.count, 4, 4)), atol=1e-10)
