@@ -53,3 +53,27 @@ def test_track_arc_and_file(tmp_path):
     assert len(da["branches"]) == 8 and len(db["branches"]) >= 4
     c = CliRunner().invoke(main, ["track", "--file", str(tmp_path / "p.npy"), "--start", *_xyzrpy(Q_8_TO_4[0])])
     assert c.exit_code != 0
+
+
+def test_track_in_a_cell_reproduces_the_world_tcp_poses():
+    from transpressor import Transpressor
+    from transpressor.poses import pose_from_xyz_rpy
+
+    tool, base = (0.0, 0.0, 0.1, 0.0, 0.0, 0.3), (0.5, 0.2, 0.1, 0.0, 0.0, 0.8)
+    cell = Transpressor(tool=pose_from_xyz_rpy(tool[:3], tool[3:]), base=pose_from_xyz_rpy(base[:3], base[3:]))
+    T0, T1 = cell.fk(Q_8_TO_4[0]), cell.fk(Q_8_TO_4[1])
+    xyzrpy = [[f"{v:.12f}" for v in np.r_[T[:3, 3], Rotation.from_matrix(T[:3, :3]).as_euler("xyz")]] for T in (T0, T1)]
+    args = ["track", "--tool", *map(str, tool), "--base", *map(str, base), "--start", *xyzrpy[0], "--end", *xyzrpy[1],
+            "--samples", "11", "--no-certify", "--json"]
+    out = CliRunner().invoke(main, args)
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.stdout)
+    assert len(d["branches"]) == 8 and len(d["folds"]) == 2
+    starts = [np.array(b["q"][0]) for b in d["branches"] if b["s"][0] == 0.0]
+    assert len(starts) == 8  # every branch starts at the first pose, which has 8 IKS
+    np.testing.assert_allclose(cell.fk(np.array(starts)), np.broadcast_to(T0, (8, 4, 4)), atol=1e-9)
+
+
+def test_track_refuses_a_bad_plot_suffix_before_tracking():
+    out = CliRunner().invoke(main, ["track", *ARGS, "--plot", "x.txt"])
+    assert out.exit_code != 0 and "--plot" in out.output and "Traceback" not in out.output

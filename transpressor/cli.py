@@ -619,9 +619,9 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
 def tool_path_options(f):
     """``--start X Y Z R P Y --end X Y Z R P Y [--arc X Y Z R P Y] | --file F``; passed on as ``path``."""
 
-    @click.option("--start", "start_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Start pose: position and roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
-    @click.option("--end", "end_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="End pose (linear move: position linear, orientation by slerp).")
-    @click.option("--arc", "via_pose", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Make it a circular arc through this pose's position (orientation slerped start to end).")
+    @click.option("--start", "start_pose", type=FINITE, nargs=6, default=None, metavar="X Y Z R P Y", help="Start pose: position and roll pitch yaw (rad), R = Rz(y) Ry(p) Rx(r).")
+    @click.option("--end", "end_pose", type=FINITE, nargs=6, default=None, metavar="X Y Z R P Y", help="End pose (linear move: position linear, orientation by slerp).")
+    @click.option("--arc", "via_pose", type=FINITE, nargs=6, default=None, metavar="X Y Z R P Y", help="Make it a circular arc through this pose's position (orientation slerped start to end).")
     @click.option("--file", "path_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None, help="Waypoint poses: .npy (N,4,4) or text with 16 numbers per line (a polyline).")
     @functools.wraps(f)
     def wrapper(start_pose, end_pose, via_pose, path_file, **kw):
@@ -652,7 +652,7 @@ def tracking_options(f):
     """``--samples --max-step --no-certify``; passed on as ``track_options``."""
 
     @click.option("--samples", type=click.IntRange(min=2), default=101, show_default=True, help="Initial samples of s (refined adaptively).")
-    @click.option("--max-step", type=float, default=0.05, show_default=True, help="Largest joint motion (rad) between samples of a branch.")
+    @click.option("--max-step", type=FINITE, default=0.05, show_default=True, help="Largest joint motion (rad) between samples of a branch.")
     @click.option("--no-certify", is_flag=True, help="Skip the step certificates (every step is then 'sampled').")
     @functools.wraps(f)
     def wrapper(samples, max_step, no_certify, **kw):
@@ -663,10 +663,14 @@ def tracking_options(f):
 
 @main.command()
 @robot_options
+@cell_options
 @tool_path_options
 @tracking_options
 @click.option("--json", "as_json", is_flag=True, help="Print the branches as JSON.")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG: joint angles and |det J| of every branch against s.")
+@click.option(
+    "--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES),
+    help="Plot (.png, .svg or .pdf): joint angles and |det J| of every branch against s.",
+)
 def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: Path | None) -> None:
     """Every IKS branch along a tool path: folds, joint limits, certified steps."""
     from .motion import track as track_path
@@ -676,7 +680,7 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
         T = track_path(robot, path, **track_options)
     except (ValueError, RuntimeError) as exc:
         raise click.ClickException(str(exc)) from exc
-    click.echo(json.dumps(T.to_dict()) if as_json else T.summary())
+    click.echo(dumps(T.to_dict()) if as_json else T.summary())
     if plot is not None:
         plot_tracking(T, plot)
         click.echo(f"wrote {plot}", err=True)
@@ -684,12 +688,19 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
 
 @main.command()
 @robot_options
+@cell_options
 @tool_path_options
 @tracking_options
-@click.option("--from", "start_q", type=float, nargs=6, default=None, metavar="Q1 .. Q6", help="Start configuration (an IKS of the start pose); default: any.")
+@click.option("--from", "start_q", type=FINITE, nargs=6, default=None, metavar="Q1 .. Q6", help="Start configuration (an IKS of the start pose); default: any.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write the trajectory: .npy ((N, 6) joints) or .json (the plan).")
-@click.option("--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, help="PNG of the branches with the plan drawn over them.")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file((".npy", ".json")),
+    help="Write the trajectory: .npy ((N, 6) joints) or .json (the plan).",
+)
+@click.option(
+    "--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES),
+    help="Plot (.png, .svg or .pdf) of the branches with the plan drawn over them.",
+)
 def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool, output: Path | None, plot: Path | None) -> None:
     """A joint trajectory along a tool path, changing solution without a singularity where needed."""
     from .motion import plan as plan_path
@@ -700,13 +711,13 @@ def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool,
         P = plan_path(robot, path, start="any" if start_q is None else np.array(start_q), start_tol=1e-3, **track_options)
     except (ValueError, RuntimeError) as exc:
         raise click.ClickException(str(exc)) from exc
-    click.echo(json.dumps(P.to_dict()) if as_json else P.summary())
+    click.echo(dumps(P.to_dict()) if as_json else P.summary())
     if output is not None:
         output.parent.mkdir(parents=True, exist_ok=True)
         if output.suffix == ".npy":
             np.save(output, P.trajectory)
         else:
-            output.write_text(json.dumps(P.to_dict(), indent=1))
+            output.write_text(dumps(P.to_dict(), indent=1))
         click.echo(f"wrote {output}", err=True)
     if plot is not None:
         plot_tracking(P.tracking, plot, plan=P)

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..robot import Transpressor
-from .toolpath import ToolPath
+from .toolpath import ToolPath, reduce_to_flange
 from .tracking import Tracking, _inside, _wrapdiff, track
 
 OBJECTIVES = ("joint_distance",)
@@ -295,8 +295,10 @@ def plan(
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
     if not (0 < safe_fraction < 1):
         raise ValueError(f"safe_fraction must be in (0, 1), got {safe_fraction}")
+    given = path
+    robot, path = reduce_to_flange(robot, path)  # a cell's TCP path, as its flange sees it
     T = tracking if tracking is not None else track(robot, path, **track_options)
-    if T.robot != robot or T.path is not path:
+    if T.robot != robot or (T.path is not path and getattr(T.path, "world", None) is not given):
         raise ValueError("tracking was computed for another robot or path")
     starts = [i for i, b in enumerate(T.branches) if b.s_start == 0.0]
     if isinstance(start, str):

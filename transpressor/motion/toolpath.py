@@ -242,3 +242,75 @@ def path_from_file(path) -> Polyline:
     if arr.size % 16 or arr.size < 32:
         raise ValueError(f"{p}: need at least 2 poses of 16 numbers each, got {arr.size} numbers")
     return Polyline(arr.reshape(-1, 4, 4))
+
+
+class FlangePath(ToolPath):
+    """A world TCP path ``X(s)`` seen by the flange: ``T_E(s) = L X(s) Rr`` with the constant
+    ``L = base^-1`` and ``Rr = tool^-1`` of a cell (:mod:`transpressor.cell`, the same exact
+    reduction as the IK's). Tracking a cell's path tracks this one with the bare arm.
+
+    With ``L = (R_L, p_L)`` and ``Rr = (R_r, p_r)``: ``p_E = R_L (p + R p_r) + p_L``,
+    ``R_E = R_L R R_r``, so ``omega_E = R_L omega`` and ``dp_E/ds = R_L (dp/ds + omega x R p_r)``;
+    the arb enclosures follow the same formulas. ``L`` and ``Rr`` are the floats
+    :func:`transpressor.cell.to_flange` uses, so the certified curve is the reduced one the IK
+    solves (within rounding, ~1e-16, of the exact inverse of the cell's transforms).
+    """
+
+    def __init__(self, world: ToolPath, L: np.ndarray, Rr: np.ndarray):
+        self.world = world
+        self.L = np.array(L, dtype=float)
+        self.Rr = np.array(Rr, dtype=float)
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        return self.world.breakpoints
+
+    def poses(self, s) -> np.ndarray:
+        return self.L @ self.world.poses(s) @ self.Rr
+
+    def twists(self, s) -> np.ndarray:
+        tw = self.world.twists(s)
+        R = self.world.poses(s)[:, :3, :3]
+        RL, pr = self.L[:3, :3], self.Rr[:3, 3]
+        w = tw[:, 3:]
+        v = tw[:, :3] + np.cross(w, R @ pr)
+        return np.concatenate([v @ RL.T, w @ RL.T], axis=1)
+
+    def ball(self, s_lo: float, s_hi: float) -> PathBall:
+        b = self.world.ball(s_lo, s_hi)
+        RL = arb_mat(self.L[:3, :3].tolist())
+        pL = [arb(float(x)) for x in self.L[:3, 3]]
+        Rr = arb_mat(self.Rr[:3, :3].tolist())
+        pr = [arb(float(x)) for x in self.Rr[:3, 3]]
+
+        def mat_vec(M, x):
+            return [sum((M[i, j] * x[j] for j in range(3)), arb(0)) for i in range(3)]
+
+        def cross(a, c):
+            return [a[1] * c[2] - a[2] * c[1], a[2] * c[0] - a[0] * c[2], a[0] * c[1] - a[1] * c[0]]
+
+        Rpr = mat_vec(b.R, pr)
+        p = [x + y for x, y in zip(mat_vec(RL, [pi + qi for pi, qi in zip(b.p, Rpr)]), pL)]
+        dp = mat_vec(RL, [d + c for d, c in zip(b.dp, cross(b.w, Rpr))])
+        return PathBall(p, RL * b.R * Rr, dp, mat_vec(RL, b.w))
+
+
+def reduce_to_flange(robot, path: ToolPath):
+    """``(arm, path)`` for tracking: a cell's robot without its tool and base, and its path as
+    the flange sees it (:class:`FlangePath`); a bare arm and its path unchanged. A joint map (a
+    URDF's own joint convention) is refused: tracking runs in DH angles."""
+    import dataclasses
+
+    from .. import cell
+
+    if robot.joint_offset is not None or robot.joint_sign is not None:
+        raise ValueError(
+            "track/plan run in DH angles: a robot with a URDF joint map (joint_offset/joint_sign) is not supported yet; "
+            "build it as Transpressor(a2, d4, a5, d1, tool=..., base=...)"
+        )
+    if robot.tool is None and robot.base is None:
+        return robot, path
+    eye = np.eye(4)
+    L = eye if robot.base is None else cell.inverse(robot.base)
+    Rr = eye if robot.tool is None else cell.inverse(robot.tool)
+    return dataclasses.replace(robot, tool=None, base=None), FlangePath(path, L, Rr)

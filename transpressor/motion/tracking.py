@@ -39,7 +39,7 @@ from ..ik.polish import newton_polish, pose_residual
 from ..robot import Transpressor
 from ..singularity import aspect_class
 from ..urdf import JOINT_LIMIT
-from .toolpath import ToolPath
+from .toolpath import ToolPath, reduce_to_flange
 
 ASPECTS = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # aspect number -> (sign c3, sign B)
 CLEAR_RATIO = 4.0
@@ -332,7 +332,9 @@ def track(
     Parameters
     ----------
     robot : the arm.
-    path : a :class:`~.toolpath.ToolPath`, ``s`` in ``[0, 1]``.
+    path : a :class:`~.toolpath.ToolPath`, ``s`` in ``[0, 1]``: TCP poses in the world for a
+        robot with a tool or base (tracked as :class:`~.toolpath.FlangePath` by the bare arm,
+        whose DH angles are the robot's joint values).
     samples : initial number of equally spaced samples (>= 2); refined adaptively.
     max_step : largest joint motion (rad, any joint) between consecutive samples of a branch.
     limits : ``(6, 2)`` joint limits on the continuous lifts, or ``(2,)`` for all joints;
@@ -346,6 +348,7 @@ def track(
 
     if not isinstance(path, ToolPath):
         raise ValueError(f"path must be a ToolPath, got {type(path).__name__}")
+    robot, path = reduce_to_flange(robot, path)  # a cell's TCP path, as its flange sees it
     if int(samples) < 2:
         raise ValueError(f"samples must be >= 2, got {samples}")
     if not (max_step > 0 and np.isfinite(max_step)):
