@@ -152,3 +152,23 @@ def test_certified_paths_in_joint_values_and_limits():
     densef = np.concatenate([a + s * (b - a) for a, b in zip(Wf[:-1], Wf[1:])])
     d = flip.det_jacobian(densef)
     assert np.all(np.sign(d) == np.sign(d[0])) and np.abs(flip.fk(Wf[-1]) - flip.fk(qf[1])).max() <= 1e-12
+
+
+def test_certifier_and_path_finder_refuse_a_joint_map_and_point_to_the_dh_route():
+    import dataclasses
+
+    from transpressor import Transpressor
+    from transpressor.limits import find_path_within_limits
+    from transpressor.paths import certify_path, find_path
+
+    mapped = dataclasses.replace(Transpressor(), joint_sign=np.array([1, -1, 1, 1, -1, 1.0]), joint_offset=np.array([0, 0.5, 0, 0, 0, 0.0]))
+    q0 = np.array([0.1, 0.3, 0.2, 0.4, -0.5, 0.0])
+    q1 = q0 + np.array([0.2, 0.1, 0.05, 0.1, 0.1, 0.3])
+    for call in (lambda: certify_path(mapped, np.stack([q0, q1])), lambda: find_path(mapped, q0, q1)):
+        with pytest.raises(ValueError, match="find_path_within_limits"):
+            call()
+    result, W, _inside = find_path_within_limits(mapped, q0, q1)
+    assert result.status == "certified" and np.allclose(W[0], q0)
+    d = mapped.det_jacobian(np.linspace(0, 1, 200)[:, None] * (W[-1] - W[0]) + W[0])  # one segment when linear
+    if len(W) == 2:
+        assert np.all(np.sign(d) == np.sign(d[0]))

@@ -324,9 +324,17 @@ def _constants(robot: Transpressor):
     return C, coef, M, EF, EG
 
 
+JOINT_MAP_REFUSAL = (
+    "paths are certified in DH angles and this robot has a URDF joint map (joint_offset/joint_sign): "
+    "use transpressor.limits.find_path_within_limits, or pass robot.to_dh(q) with Transpressor(*robot.params)"
+)
+
+
 def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, int, int]:
     if not isinstance(robot, Transpressor):
         raise ValueError(f"robot must be a Transpressor, got {type(robot).__name__}")
+    if robot.joint_offset is not None or robot.joint_sign is not None:
+        raise ValueError(JOINT_MAP_REFUSAL)
     if np.shape(waypoints) == (6,):
         raise ValueError("waypoints must have shape (m >= 2, 6), got (6,) (a single joint vector: stack the two ends, np.stack([q0, q1]))")
     W, _ = joint_batch(waypoints, "waypoints", allow_single=False)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_route
-from .certify import MIN_WIDTH, PathCertificate, _det_along, _monomials, certify_path, lipschitz_bound  # noqa: F401
+from .certify import JOINT_MAP_REFUSAL, MIN_WIDTH, PathCertificate, _det_along, _monomials, certify_path, lipschitz_bound  # noqa: F401
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 from .validation import joint_vector
@@ -145,6 +145,8 @@ def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
         lift of ``q_to``) and the ``method`` used.
     """
     q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
+    if robot.joint_offset is not None or robot.joint_sign is not None:
+        raise ValueError(JOINT_MAP_REFUSAL)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
         return PathResult("impossible", "an end point is singular (a factor of det J is within tolerance of 0)")
