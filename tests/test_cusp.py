@@ -225,3 +225,22 @@ def test_cli_unreachable_pose_plot_and_json(tmp_path):
     assert "0 IKS of the pose: it is unreachable" in out.stdout and _is_png(png)
     data = json.loads(_cli("--xyz", 10, 0, 0, "--json").stdout)
     assert data["count"] == 0 and data["solutions"] == [] and data["pairs"] == []
+
+
+def test_pairs_report_whether_the_certified_path_stays_inside_the_joint_limits():
+    import dataclasses
+
+    from transpressor.limits import path_within_limits
+
+    # every IKS is wrapped to (-pi, pi], so all stay; a path whose joint crosses +-pi leaves
+    tight = np.array([[-np.pi - 1e-9, np.pi + 1e-9]] * 6)
+    robot = dataclasses.replace(R, limits=tight)
+    T = _generic_pose(8)
+    rep = cusp_report(robot, T)
+    certified = [p for p in rep["pairs"] if p["status"] == "certified"]
+    assert certified
+    for p in certified:
+        assert p["within_limits"] == path_within_limits(np.array(p["waypoints"]), tight)
+    assert rep["summary"]["outside_limits"] == sum(not p["within_limits"] for p in certified)
+    free = cusp_report(R, T)
+    assert all(p["within_limits"] for p in free["pairs"] if p["status"] == "certified")

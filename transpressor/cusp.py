@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from .limits import path_within_limits
 from .paths import certify_path, find_path, sample_polyline, shortest_lift
 from .poses import as_pose_batch, describe_pose, paper_pose
 from .robot import Transpressor
@@ -65,10 +66,12 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
       factors whose sign differs at the two ends, ``["c3"]``, ``["B"]`` or both; else ``[]``),
       ``"min_abs_det"`` (certified lower bound of ``|det J|`` on the path, ``None`` unless
       certified), ``"sampled_min_abs_det"`` (smallest ``|det J|`` met by the certifier),
-      ``"waypoints"`` (the joint polyline, not wrapped, or ``None``)``}``.
+      ``"waypoints"`` (the joint polyline, not wrapped, or ``None``), ``"within_limits"``
+      (whether a certified path stays inside :attr:`Transpressor.joint_limits`, else ``None``)``}``.
     - ``summary``: counts ``{"same_class", "certified", "not_found", "cross_class",
-      "impossible", "singular_end"}`` (``certified``/``not_found`` among the same-class pairs,
-      ``impossible`` among the cross-class pairs).
+      "impossible", "singular_end", "outside_limits"}`` (``certified``/``not_found`` among the
+      same-class pairs, ``impossible`` among the cross-class pairs, ``outside_limits`` among the
+      certified ones).
     """
     robot = robot or Transpressor()
     if T is None:
@@ -130,6 +133,8 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
                 "min_abs_det": _num(cert.lower_bound) if ok else None,
                 "sampled_min_abs_det": None if cert is None else _num(cert.min_abs_det),
                 "waypoints": None if cert is None else np.asarray(cert.waypoints, dtype=float).tolist(),
+                # a certified path is usable only inside the joint limits (exact: by convexity of the box)
+                "within_limits": bool(path_within_limits(cert.waypoints, robot.joint_limits)) if ok else None,
             }
         )
     summary = {
@@ -138,6 +143,7 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
         "not_found": sum(p["kind"] == "same_class" and p["status"] == "not_found" for p in pairs),
         "cross_class": sum(p["kind"] == "cross_class" for p in pairs),
         "impossible": sum(p["kind"] == "cross_class" and p["status"] == "impossible" for p in pairs),
+        "outside_limits": sum(p["within_limits"] is False for p in pairs),
         "singular_end": sum(p["kind"] == "singular_end" for p in pairs),
     }
     return {
@@ -204,12 +210,14 @@ def format_report(rep: dict) -> str:
     lines.append(
         f"\nsame-class pairs: {s['certified']} of {s['same_class']} joined by certified singularity-free paths"
         + (f", {s['not_found']} not found (not proven impossible either)" if s["not_found"] else "")
+        + (f"; {s['outside_limits']} of those paths leave the joint limits" if s.get("outside_limits") else "")
     )
     for p in pairs:
         if p["kind"] != "same_class":
             continue
         bound = f"|det J| >= {p['min_abs_det']:.3g}" if p["min_abs_det"] is not None else ""
-        lines.append(f"  {p['i']:2d} - {p['j']:2d}  {p['status']:10s} {bound:18s} {p['reason']}")
+        note = " [leaves the joint limits]" if p.get("within_limits") is False else ""
+        lines.append(f"  {p['i']:2d} - {p['j']:2d}  {p['status']:10s} {bound:18s} {p['reason']}{note}")
     cross = [p for p in pairs if p["kind"] == "cross_class"]
     by = {f: sum(p["factors"] == [f] for p in cross) for f in FACTORS}
     both = sum(len(p["factors"]) == 2 for p in cross)
