@@ -26,7 +26,7 @@ def test_ik_cli_with_tool_and_base_matches_the_python_api():
     T = r.fk(np.array([0.3, 0.5, -0.4, 1.0, 0.7, -0.2]))
     out = _run("ik", "--json", "--matrix", *T.ravel(), "--tool", *tool, "--base", *base)
     assert out.exit_code == 0, out.output
-    data = json.loads(out.output)
+    data = json.loads(out.output)["poses"][0]
     np.testing.assert_allclose([s["q"] for s in data["solutions"]], r.ik(T).q)
     assert max(s["residual"] for s in data["solutions"]) <= 1e-12
 
@@ -43,7 +43,7 @@ def test_ik_cli_with_a_urdf_and_its_refusals(tmp_path):
     T = paper_pose() @ pose_from_xyz_rpy([0, 0, 0.25])  # the pen tip 0.25 beyond the paper's flange pose
     out = _run("ik", "--json", "--urdf", path, "--tip", "pen", "--matrix", *T.ravel())
     assert out.exit_code == 0, out.output
-    data = json.loads(out.output)
+    data = json.loads(out.output)["poses"][0]
     assert data["count"] == 16 and data["method"] == "analytic"  # reduced to the paper's pose
     out = _run("ik", "--urdf", path, "--a2", "2")
     assert out.exit_code != 0 and "--urdf gives the design" in out.output

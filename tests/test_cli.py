@@ -23,17 +23,38 @@ def test_ik_json_paper_pose_matches_python_api():
     out = _run("ik", "--json")  # default pose: the paper's, p_Ez = sqrt(5)
     assert out.exit_code == 0, out.output
     data = json.loads(out.output)
-    assert data["count"] == 16
-    ref = Transpressor().ik(paper_pose())
-    np.testing.assert_allclose([s["q"] for s in data["solutions"]], ref.q)
-    assert [s["name"] for s in data["solutions"]] == ref.names
+    assert set(data) == {"robot", "poses"} and len(data["poses"]) == 1  # one shape for one pose and many
+    rec = data["poses"][0]
+    assert rec["count"] == 16
+    robot = Transpressor()
+    ref = robot.ik(paper_pose())
+    np.testing.assert_allclose([s["q"] for s in rec["solutions"]], ref.q)
+    assert [s["paper_name"] for s in rec["solutions"]] == ref.paper_names
+    # det J from Pinocchio's Jacobian (independent of the closed form behind det_J)
+    np.testing.assert_allclose([s["det_J"] for s in rec["solutions"]], [np.linalg.det(robot.jacobian(q)) for q in ref.q], atol=1e-9)
+    for s in rec["solutions"]:
+        # the general labels and the paper's name are separate fields; the labels never use the
+        # paper's words, so one record cannot say "elbow up" and "elbow down" at once
+        assert not any(w in s["labels"] for w in ("elbow up", "elbow down", "front", "back", "left", "right"))
+        assert s["aspect"] in (0, 1, 2, 3) and s["labels"].endswith(f"aspect {s['aspect']} (c3{'+' if s['signs'][0] > 0 else '-'} B{'+' if s['signs'][1] > 0 else '-'})")
+    # ik --json and cusp --json share the per-solution record
+    cusp = json.loads(_run("cusp", "--json").output)
+    shared = ("q", "residual", "det_J", "aspect", "signs", "shoulder", "elbow", "labels", "paper_name")
+    assert [{k: s[k] for k in shared} for s in cusp["solutions"]] == [{k: s[k] for k in shared} for s in rec["solutions"]]
+
+
+def test_ik_json_of_several_poses_has_the_same_shape(tmp_path):
+    f = tmp_path / "two.npy"
+    np.save(f, np.stack([paper_pose(), paper_pose(2.0)]))
+    data = json.loads(_run("ik", "--json", "--file", str(f)).output)
+    assert set(data) == {"robot", "poses"} and len(data["poses"]) == 2 and data["poses"][0]["count"] == 16
 
 
 def test_ik_xyz_rpy_and_matrix_agree():
     r = Transpressor()
     T = r.fk(np.array([0.3, 0.5, 0.7, -0.4, 1.1, 0.2]))
     out_m = json.loads(_run("ik", "--json", "--matrix", *map(str, T.ravel())).output)
-    assert out_m["count"] >= 4
+    assert out_m["poses"][0]["count"] >= 4
     out_x = _run("ik", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3")
     assert out_x.exit_code == 0 and "solution(s)" in out_x.output
 
@@ -44,7 +65,7 @@ def test_ik_from_file(tmp_path):
     f = tmp_path / "poses.npy"
     np.save(f, Ts)
     data = json.loads(_run("ik", "--json", "--file", str(f)).output)
-    assert len(data) == 3 and all(d["count"] == r.ik(T).count for d, T in zip(data, Ts))
+    assert len(data["poses"]) == 3 and all(d["count"] == r.ik(T).count for d, T in zip(data["poses"], Ts))
 
 
 def test_unreachable_pose_prints_zero_solutions():

@@ -211,7 +211,7 @@ def test_json_never_holds_nan_or_infinity():
     assert _strict_json(text) == {"a": None, "b": [None, None, 1.5], "c": [1.0, None], "d": 3}
     res = CliRunner().invoke(main, ["ik", "--json", "--xyz", "1", "1", "1"])
     assert res.exit_code == 0
-    assert _strict_json(res.output)["count"] > 0
+    assert _strict_json(res.output)["poses"][0]["count"] > 0
 
 
 def test_help_summaries_and_output_have_no_cut_sentences_or_latex_labels():

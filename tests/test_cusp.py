@@ -60,10 +60,10 @@ def test_generic_pose_classes_paths_and_impossibility(generic, n):
     c3, b = R.det_factors(Q)
     signs = np.sign(np.column_stack([c3, b])).astype(int)
     # n/4 IKS in each of the 4 classes, a class being one sign pair of (c3, B)
-    assert sorted(len(m) for m in rep["classes"].values()) == [n // 4] * 4
-    for k, members in rep["classes"].items():
-        assert {tuple(signs[i]) for i in members} == {tuple(rep["class_signs"][k])}
-    assert sorted(itertools.chain(*rep["classes"].values())) == list(range(n))
+    assert sorted(len(m) for m in rep["aspects"].values()) == [n // 4] * 4
+    for k, members in rep["aspects"].items():
+        assert {tuple(signs[i]) for i in members} == {tuple(rep["aspect_signs"][k])}
+    assert sorted(itertools.chain(*rep["aspects"].values())) == list(range(n))
     pairs = rep["pairs"]
     assert [(p["i"], p["j"]) for p in pairs] == list(itertools.combinations(range(n), 2))
     for p in pairs:
@@ -93,7 +93,7 @@ def test_paper_pose_still_16_in_4_classes_of_4():
     rep = cusp_report(R)  # default: the paper's pose at sqrt(5)
     np.testing.assert_allclose(rep["pose"], paper_pose(math.sqrt(5.0)))
     assert rep["count"] == 16 and "paper's pose (Eq. 1)" in rep["pose_label"]
-    assert sorted(len(m) for m in rep["classes"].values()) == [4, 4, 4, 4]
+    assert sorted(len(m) for m in rep["aspects"].values()) == [4, 4, 4, 4]
     assert rep["table1"]["certified"] and rep["table1"]["lower_bound"] > 0
     s = rep["summary"]
     assert (s["same_class"], s["certified"], s["cross_class"], s["impossible"]) == (24, 24, 96, 96)
@@ -141,8 +141,8 @@ def test_near_singular_iks_are_reported_and_never_joined():
     rep = cusp_report(R, T)
     Q = np.array([s["q"] for s in rep["solutions"]]).reshape(-1, 6)
     assert len(Q) >= 1 and np.all(np.abs(np.cos(Q[:, 2])) <= SINGULAR_TOL)
-    assert rep["singular"] == list(range(len(Q))) and rep["classes"] == {}
-    assert all(s["class"] is None and s["signs"][0] == 0 for s in rep["solutions"])
+    assert rep["singular"] == list(range(len(Q))) and rep["aspects"] == {}
+    assert all(s["aspect"] is None and s["signs"][0] == 0 for s in rep["solutions"])
     for p in rep["pairs"]:
         assert p["kind"] == "singular_end" and p["status"] == "impossible" and "singular" in p["reason"]
     assert "near-singular" in format_report(rep)
@@ -152,7 +152,7 @@ def test_unreachable_and_continuum_poses():
     far = np.eye(4)
     far[:3, 3] = (10, 0, 0)
     rep = cusp_report(R, far)
-    assert rep["count"] == 0 and rep["pairs"] == [] and rep["classes"] == {} and not rep["infinite"]
+    assert rep["count"] == 0 and rep["pairs"] == [] and rep["aspects"] == {} and not rep["infinite"]
     assert "unreachable" in format_report(rep)
     axis = np.eye(4)
     axis[2, 3] = 1.0  # vertical z_E on the z1 axis: theta1 and theta6 trade off freely

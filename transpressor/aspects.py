@@ -16,9 +16,9 @@ import numpy as np
 from scipy import ndimage
 
 from .robot import Transpressor
-from .singularity import det_scale
+from .singularity import ASPECTS, det_scale
 
-CLASSES = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # the order of singularity.class_index
+CLASSES = ASPECTS  # the aspect numbers of singularity.ASPECTS
 
 
 def shoulder_flip(q) -> np.ndarray:

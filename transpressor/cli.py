@@ -271,14 +271,14 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
     per_pose = n_samples / 50 / 5280 if method == "sampling" else 1 / IK_RATE
     check_size(f"ik of {len(poses)} pose(s)", len(poses) * per_pose, len(poses) * 4000 + 9.0 * n_samples, yes, "--n or the poses")
     results = robot.ik_batch(poses, method=method, n=n_samples)  # errors: one line, from the root group
-    if as_json:
-        data = [r.to_dict() for r in results]
-        click.echo(dumps(data[0] if len(data) == 1 else data, indent=2))
+    if as_json:  # one shape for one pose and for many: {"robot", "poses": [one record per pose]}
+        data = [r.to_dict(robot.det_jacobian(r.q) if r.count else None) for r in results]
+        click.echo(dumps({"robot": robot.record(), "poses": data}, indent=2))
         return
     for k, res in enumerate(results):
         if len(results) > 1:
             click.echo(f"pose {k}:")
-        click.echo(res.table())
+        click.echo(res.table(robot.det_jacobian(res.q) if res.count else None))
 
 
 @main.command()
@@ -566,7 +566,7 @@ def compare_ur5(n_poses: int, starts: int, yes: bool) -> None:
 
     rep = cusp_report(Transpressor())
     sols = rep["solutions"]
-    same = [p for p in rep["pairs"] if sols[p["i"]]["class"] == sols[p["j"]]["class"]]
+    same = [p for p in rep["pairs"] if p["kind"] == "same_class"]
     n_ok = sum(p["status"] == "certified" for p in same)
     click.echo("robot                    pose   IKS  same-class/sign pairs  joined without singularity")
     click.echo(f"Transpressor (paper)     Sect.4 {len(sols):4d}  {len(same):21d}  {n_ok:4d} (certified)")

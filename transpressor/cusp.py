@@ -13,7 +13,8 @@ from .limits import path_within_limits
 from .paths import certify_path, find_path, sample_polyline, shortest_lift
 from .poses import as_pose_batch, describe_pose, paper_pose
 from .robot import Transpressor
-from .singularity import aspect_class, class_index
+from .ik.result import solution_record
+from .singularity import ASPECTS, aspect_class, aspect_index
 
 FACTORS = ("c3", "B")  # the two factors of det J = -a2 c3 B, in the column order of aspect_class
 TABLE1_NAMES = ("left, elbow up, no wrist flip", "right, elbow up, wrist flipped")  # theta^0, theta^1
@@ -43,18 +44,20 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     -------
     A JSON-ready dict with the same keys for every pose (no NaN: missing numbers are ``None``):
 
-    - ``robot``: ``{"a2", "d4", "a5", "d1"}``.
+    - ``robot``: :meth:`Transpressor.record` (``{"a2", "d4", "a5", "d1", "tool", "base"}``).
     - ``pose``: the validated 4x4 pose (rotation projected onto SO(3)), row by row;
       ``pose_label``: the pose in words (:func:`transpressor.poses.describe_pose`).
     - ``ik_method``: the IK solver used (``"analytic"`` for the paper's families, else ``"exact"``).
     - ``count``: number of isolated IKS (0 for an unreachable pose or a continuum);
       ``infinite``: the pose has a continuum of IKS (then no solutions and no pairs).
-    - ``solutions``: per IKS ``{"q"`` (6 DH angles, rad, wrapped to ``(-pi, pi]``), ``"name"``,
-      ``"c3"``, ``"B"`` (the factors' values), ``"signs"`` (``[sign c3, sign B]``, 0 where the
-      factor is within :data:`transpressor.singularity.SINGULAR_TOL` of 0), ``"singular"``,
-      ``"class"`` (index into ``classes``, ``None`` when singular)``}``.
-    - ``classes``: ``{"k": [IKS indices]}`` of the aspect classes present, numbered
-      ``(+,+), (+,-), (-,+), (-,-)`` in that order; ``class_signs``: ``{"k": [sign c3, sign B]}``;
+    - ``solutions``: per IKS the record of :func:`transpressor.ik.result.solution_record`
+      (the same fields as ``ik --json``: ``"q"``, ``"residual"``, ``"det_J"``, ``"aspect"``,
+      ``"signs"``, ``"shoulder"``, ``"elbow"``, ``"labels"``, ``"paper_name"``) plus ``"c3"``,
+      ``"B"`` (the factors' values) and ``"singular"`` (a sign within
+      :data:`transpressor.singularity.SINGULAR_TOL` of 0; then ``"aspect"`` is ``None``).
+    - ``aspects``: ``{"k": [IKS indices]}`` of the aspects present, numbered ``0..3`` in the
+      fixed order of :data:`transpressor.singularity.ASPECTS` ``(+,+), (+,-), (-,+), (-,-)``;
+      ``aspect_signs``: ``{"k": [sign c3, sign B]}``;
       ``singular``: indices of the near-singular IKS (in no class).
     - ``table1``: the paper's Table 1 linear path ``theta^0 -> theta^1`` where the closed form
       names those two IKS (the paper's pose family), else ``None``:
@@ -84,23 +87,17 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     q = res.q
     signs = aspect_class(robot, q) if n else np.zeros((0, 2), dtype=int)
     c3, b = robot.det_factors(q) if n else (np.zeros(0), np.zeros(0))
+    det = robot.det_jacobian(q) if n else np.zeros(0)
     singular = (signs == 0).any(axis=1)
-    regular = np.flatnonzero(~singular)
-    cls = np.full(n, -1)
-    keys: list[tuple[int, int]] = []
-    if regular.size:
-        idx, keys = class_index(signs[regular])
-        cls[regular] = idx
-    names = res.config_names or res.names
+    cls = aspect_index(signs)  # fixed aspect numbers, -1 when near-singular
+    paper = res.paper_names
     solutions = [
         {
-            "q": [float(v) for v in q[i]],
-            "name": names[i],
+            **solution_record(q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i]),
+            "signs": [int(v) for v in signs[i]],  # aspect_class's signs (the same tolerance)
             "c3": float(c3[i]),
             "B": float(b[i]),
-            "signs": [int(v) for v in signs[i]],
             "singular": bool(singular[i]),
-            "class": None if singular[i] else int(cls[i]),
         }
         for i in range(n)
     ]
@@ -147,15 +144,15 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
         "singular_end": sum(p["kind"] == "singular_end" for p in pairs),
     }
     return {
-        "robot": {"a2": robot.a2, "d4": robot.d4, "a5": robot.a5, "d1": robot.d1},
+        "robot": robot.record(),
         "pose": T.tolist(),
         "pose_label": describe_pose(T),
         "ik_method": res.method,
         "count": n,
         "infinite": bool(res.infinite),
         "solutions": solutions,
-        "classes": {str(k): [int(i) for i in np.flatnonzero(cls == k)] for k in range(len(keys))},
-        "class_signs": {str(k): list(v) for k, v in enumerate(keys)},
+        "aspects": {str(k): [int(i) for i in np.flatnonzero(cls == k)] for k in range(len(ASPECTS)) if (cls == k).any()},
+        "aspect_signs": {str(k): list(ASPECTS[k]) for k in range(len(ASPECTS)) if (cls == k).any()},
         "singular": [int(i) for i in np.flatnonzero(singular)],
         "table1": _table1(robot, q, res.config_names),
         "pairs": pairs,
@@ -189,16 +186,17 @@ def format_report(rep: dict) -> str:
     if not sols:
         lines.append("0 IKS of the pose: it is unreachable, there is nothing to join")
         return "\n".join(lines)
-    lines.append(f"{len(sols)} IKS of the pose, {len(rep['classes'])} aspect classes (sign c3, sign B):")
-    for k, members in rep["classes"].items():
-        lines.append(f"  class {k} ({_signs(rep['class_signs'][k])}): IKS {members}")
+    lines.append(f"{len(sols)} IKS of the pose, in {len(rep['aspects'])} aspects (sign c3, sign B):")
+    for k, members in rep["aspects"].items():
+        lines.append(f"  aspect {k} ({_signs(rep['aspect_signs'][k])}): IKS {members}")
     if rep["singular"]:
         lines.append(f"  near-singular IKS (c3 or B within tolerance of 0, in no class): {rep['singular']}")
     lines.append("")
-    lines.append("  #  class  " + "".join(f"{'theta' + str(i + 1):>9}" for i in range(6)) + "  name")
+    lines.append("  # aspect " + "".join(f"{'theta' + str(i + 1):>9}" for i in range(6)) + "      det J  name")
     for i, sol in enumerate(sols):
-        k = "sing." if sol["class"] is None else str(sol["class"])
-        lines.append(f"{i:3d}  {k:>5s}  " + "".join(f"{v:9.4f}" for v in sol["q"]) + f"  {sol['name']}")
+        k = "sing." if sol["aspect"] is None else str(sol["aspect"])
+        name = sol["paper_name"] or sol["labels"]
+        lines.append(f"{i:3d}  {k:>5s} " + "".join(f"{v:9.4f}" for v in sol["q"]) + f"  {sol['det_J']:+9.4f}  {name}")
     if rep["table1"]:
         t = rep["table1"]
         verdict = "certified singularity-free" if t["certified"] else "NOT certified"
@@ -240,7 +238,7 @@ def plot_paths(robot: Transpressor, rep: dict, path) -> None:
     import matplotlib.pyplot as plt
 
     done = [p for p in rep["pairs"] if p["status"] == "certified" and p["waypoints"] is not None]
-    shown = sorted({rep["solutions"][p["i"]]["class"] for p in rep["pairs"] if p["kind"] == "same_class"})
+    shown = sorted({rep["solutions"][p["i"]]["aspect"] for p in rep["pairs"] if p["kind"] == "same_class"})
     title = f"certified singularity-free changes of solution; pose: {rep['pose_label']}"
     if not shown:
         if rep["infinite"]:
@@ -260,15 +258,15 @@ def plot_paths(robot: Transpressor, rep: dict, path) -> None:
     fig, axes = plt.subplots(3, len(shown), figsize=(3.2 * len(shown) + 0.6, 7), dpi=110, sharex=True, squeeze=False)
     t = np.linspace(0, 1, 400)
     for p in done:
-        c = col[rep["solutions"][p["i"]]["class"]]
+        c = col[rep["solutions"][p["i"]]["aspect"]]
         q = sample_polyline(np.array(p["waypoints"]), len(t))
         c3, b = robot.det_factors(q)
         for row, vals in enumerate((robot.det_jacobian(q), c3, b)):
             axes[row, c].plot(t, vals, lw=1, label=f"{p['i']}-{p['j']}")
     for k, c in col.items():
-        members = rep["classes"][str(k)]
-        axes[0, c].set_title(f"class {k} ({_signs(rep['class_signs'][str(k)])}): IKS {members}", fontsize=8)
-        if any(rep["solutions"][p["i"]]["class"] == k for p in done):
+        members = rep["aspects"][str(k)]
+        axes[0, c].set_title(f"aspect {k} ({_signs(rep['aspect_signs'][str(k)])}): IKS {members}", fontsize=8)
+        if any(rep["solutions"][p["i"]]["aspect"] == k for p in done):
             axes[0, c].legend(fontsize=6)
         else:
             axes[0, c].text(0.5, 0.5, "no certified path found", ha="center", va="center", transform=axes[0, c].transAxes)

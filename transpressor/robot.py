@@ -262,6 +262,15 @@ class Transpressor:
             return cell.models(self)
         return transpressor_models(*self.params)
 
+    def record(self) -> dict:
+        """JSON-ready design: ``{"a2", "d4", "a5", "d1", "tool", "base"}`` (4x4 lists or ``None``);
+        the ``robot`` entry of every ``--json`` output."""
+        return {
+            "a2": self.a2, "d4": self.d4, "a5": self.a5, "d1": self.d1,
+            "tool": None if self.tool is None else np.asarray(self.tool, dtype=float).tolist(),
+            "base": None if self.base is None else np.asarray(self.base, dtype=float).tolist(),
+        }
+
     def describe(self) -> str:
         """The DH table as text."""
         rows = ["  i |      d_i |      a_i |  alpha_i", " ---+----------+----------+---------"]

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .ik.labels import ASPECTS, SINGULAR_TOL  # noqa: F401  (one definition: the IK labels use them too)
 from .robot import Transpressor
 
-SINGULAR_TOL = 1e-9  # on |c3|, and on |B| / (a2 + d4 + a5)^2
 
 
 def det_scale(robot: Transpressor) -> float:
@@ -35,9 +35,20 @@ def near_singular(robot: Transpressor, q) -> np.ndarray:
     return (aspect_class(robot, q) == 0).any(axis=1)
 
 
+def aspect_index(signs) -> np.ndarray:
+    """Aspect number ``0..3`` of each ``(sign c3, sign B)`` row in the fixed order of
+    :data:`ASPECTS` (the same for every pose and design: the four classes are the four aspects,
+    ``docs/aspects.md``); ``-1`` where a sign is 0 (near-singular, in no aspect)."""
+    s = np.asarray(signs, dtype=int).reshape(-1, 2)
+    out = np.full(len(s), -1)
+    for k, (a, b) in enumerate(ASPECTS):
+        out[(s[:, 0] == a) & (s[:, 1] == b)] = k
+    return out
+
+
 def class_index(classes: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
     """Number the distinct classes in a fixed order: ``(+,+), (+,-), (-,+), (-,-)`` first."""
-    order = [(1, 1), (1, -1), (-1, 1), (-1, -1)]
+    order = list(ASPECTS)
     seen = order + sorted({tuple(map(int, c)) for c in classes} - set(order))
     keys = [tuple(map(int, c)) for c in classes]
     present = [k for k in seen if k in keys]

@@ -1,9 +1,10 @@
 """Configuration labels of IK solutions (vectorised over ``(k, 6)`` joint arrays).
 
-- ``shoulder``: ``+1`` when ``x_2`` points towards the wrist point ``p5`` (horizontally),
-  ``-1`` for the shoulder flip of Remark 1, ``0`` with ``p5`` on the ``z1`` axis.
-- ``elbow``: ``+1`` (up) when the elbow lies above the line from the shoulder to ``p5``
-  in the arm plane, ``-1`` (down) below it, ``0`` when stretched or folded.
+- ``shoulder``: ``+1`` ("shoulder toward p5") when ``x_2`` points towards the wrist point
+  ``p5`` (horizontally), ``-1`` ("shoulder flipped", the shoulder flip of Remark 1), ``0``
+  with ``p5`` on the ``z1`` axis.
+- ``elbow``: ``+1`` ("elbow above") when the elbow lies above the line from the shoulder to
+  ``p5`` in the arm plane, ``-1`` ("elbow below") below it, ``0`` when stretched or folded.
 - ``sign_c3``, ``sign_b``: signs of the two factors of ``det J = -a2 c3 B``
   (``0`` within :data:`SINGULAR_TOL` of zero); they define the aspect class.
 """
@@ -17,6 +18,7 @@ from ..determinant import bracket
 from ..dh import frames_into
 
 SINGULAR_TOL = 1e-9  # |c3| and |B| / (a2 + d4 + a5)^2 below this: on the singular set
+ASPECTS = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # aspect number -> (sign c3, sign B), everywhere
 LABELS = ("shoulder", "elbow", "sign_c3", "sign_b")
 
 
@@ -59,11 +61,24 @@ def configuration_labels(q: np.ndarray, table: np.ndarray) -> np.ndarray:
     return _labels_kernel(q, table)
 
 
-_SHOULDER = {1: "shoulder front", -1: "shoulder back", 0: "shoulder on axis"}
-_ELBOW = {1: "elbow up", -1: "elbow down", 0: "elbow stretched"}
+# The general labels use words of their own: the paper's family names (Sect. 3.3-3.4: left/right,
+# back/front, elbow up/down as a triangle orientation, wrist flip) mean other things, and one
+# row must never say "elbow up" and "elbow down" at once.
+_SHOULDER = {1: "shoulder toward p5", -1: "shoulder flipped", 0: "shoulder on axis"}
+_ELBOW = {1: "elbow above", -1: "elbow below", 0: "elbow straight"}
 _SIGN = {1: "+", -1: "-", 0: "0"}
 
 
+def aspect_number(sign_c3: int, sign_b: int) -> int:
+    """Index into :data:`ASPECTS`, ``-1`` when a sign is 0 (near-singular)."""
+    try:
+        return ASPECTS.index((int(sign_c3), int(sign_b)))
+    except ValueError:
+        return -1
+
+
 def generic_name(shoulder: int, elbow: int, sign_c3: int, sign_b: int) -> str:
-    """Readable name such as ``"shoulder front, elbow up, c3+ B-"``."""
-    return f"{_SHOULDER[shoulder]}, {_ELBOW[elbow]}, c3{_SIGN[sign_c3]} B{_SIGN[sign_b]}"
+    """General labels such as ``"shoulder toward p5, elbow above, aspect 1 (c3+ B-)"``."""
+    k = aspect_number(sign_c3, sign_b)
+    aspect = f"aspect {k}" if k >= 0 else "near-singular"
+    return f"{_SHOULDER[shoulder]}, {_ELBOW[elbow]}, {aspect} (c3{_SIGN[sign_c3]} B{_SIGN[sign_b]})"

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .labels import generic_name
+from .labels import aspect_number, generic_name
 
 
 @dataclass(frozen=True)
@@ -52,14 +52,29 @@ class IKResult:
         return self.labels[:, 3]
 
     @property
+    def general_labels(self) -> list[str]:
+        """The general labels of each row (every pose): shoulder, elbow and aspect, e.g.
+        ``"shoulder toward p5, elbow above, aspect 1 (c3+ B-)"`` (see :mod:`.labels`)."""
+        return [generic_name(*map(int, row)) for row in self.labels]
+
+    @property
+    def paper_names(self) -> list[str] | None:
+        """The paper's configuration names (Sect. 3.3-3.4 families, closed form only), else ``None``."""
+        return None if self.config_names is None else list(self.config_names)
+
+    @property
     def names(self) -> list[str]:
-        """One configuration name per row (the paper's words where a closed form gave them)."""
-        generic = [generic_name(*map(int, row)) for row in self.labels]
-        if self.config_names is None:
-            return generic
-        # The paper's elbow up/down is a triangle orientation (Table 1: theta2 = pi/2 - alpha),
-        # the general label is geometric (elbow above the shoulder-p5 line); both are kept.
-        return [f"{c} (general labels: {g})" for c, g in zip(self.config_names, generic)]
+        """One name per row: the paper's where a closed form gave one, else the general labels.
+
+        The two schemes are never mixed in one string: the paper's "elbow up" is a triangle
+        orientation (Table 1: ``theta2 = pi/2 - alpha``), the general "elbow above" is geometric.
+        """
+        return self.paper_names or self.general_labels
+
+    @property
+    def aspects(self) -> np.ndarray:
+        """Aspect number ``0..3`` of each row (:data:`~.labels.ASPECTS` order), ``-1`` if near-singular."""
+        return np.array([aspect_number(c, b) for c, b in zip(self.sign_c3, self.sign_b)], dtype=int)
 
     def __len__(self) -> int:
         return len(self.q)
@@ -74,38 +89,60 @@ class IKResult:
         """Aspect class ``(sign c3, sign B)`` of each solution."""
         return [(int(c), int(b)) for c, b in zip(self.sign_c3, self.sign_b)]
 
-    def table(self) -> str:
-        """Plain-text table of the solutions."""
+    def table(self, det_j=None) -> str:
+        """Plain-text table of the solutions (with a ``det J`` column when ``det_j`` is given)."""
         if self.infinite:
             return "infinitely many solutions (a continuous family)"
         lines = [f"{self.count} solution(s) [{self.method}]"]
         if self.count:
-            hdr = "  # " + "".join(f"{'theta' + str(i + 1):>10}" for i in range(6)) + "   residual  configuration"
-            lines.append(hdr)
-            for i, (q, r, n) in enumerate(zip(self.q, self.residuals, self.names)):
-                lines.append(f"{i:3d} " + "".join(f"{v:10.5f}" for v in q) + f"  {r:9.1e}  {n}")
+            paper = self.paper_names
+            det = "" if det_j is None else "      det J"
+            hdr = "  # " + "".join(f"{'theta' + str(i + 1):>10}" for i in range(6)) + f"   residual{det}  general labels"
+            lines.append(hdr + ("  |  the paper's name" if paper else ""))
+            for i, (q, r, g) in enumerate(zip(self.q, self.residuals, self.general_labels)):
+                d = "" if det_j is None else f"  {float(det_j[i]):+9.4f}"
+                row = f"{i:3d} " + "".join(f"{v:10.5f}" for v in q) + f"  {r:9.1e}{d}  {g}"
+                lines.append(row + (f"  |  {paper[i]}" if paper else ""))
         return "\n".join(lines)
 
-    def to_dict(self) -> dict:
-        """JSON-ready dictionary."""
+    def to_dict(self, det_j=None) -> dict:
+        """JSON-ready dictionary: ``{"pose", "count", "infinite", "method", "solutions"}`` with
+        one :func:`solution_record` per row (``det_J`` when ``det_j`` is given, else ``None``)."""
+        paper = self.paper_names
         return {
+            "pose": np.asarray(self.pose, dtype=float).tolist(),
             "count": self.count,
             "infinite": self.infinite,
             "method": self.method,
             "solutions": [
-                {
-                    "q": [float(v) for v in q],
-                    "residual": float(r),
-                    "name": n,
-                    "shoulder": int(s),
-                    "elbow": int(e),
-                    "class": [int(c), int(b)],
-                }
-                for q, r, n, s, e, c, b in zip(
-                    self.q, self.residuals, self.names, self.shoulder, self.elbow, self.sign_c3, self.sign_b
-                )
+                solution_record(self.q[i], self.labels[i], None if det_j is None else float(det_j[i]),
+                                float(self.residuals[i]), None if paper is None else paper[i])
+                for i in range(self.count)
             ],
         }
+
+
+def solution_record(q, labels, det_j: float | None, residual: float | None, paper_name: str | None) -> dict:
+    """The one JSON record of an IKS, shared by ``ik --json`` and ``cusp --json``.
+
+    ``{"q"`` (6 DH angles, rad), ``"residual"``, ``"det_J"``, ``"aspect"`` (number ``0..3`` of
+    :data:`~.labels.ASPECTS`, ``None`` when near-singular), ``"signs"`` (``[sign c3, sign B]``),
+    ``"shoulder"``, ``"elbow"`` (``+1/-1/0``), ``"labels"`` (the general labels in words),
+    ``"paper_name"`` (the paper's name, closed-form families only, else ``None``)``}``.
+    """
+    sh, el, c3, b = (int(v) for v in labels)
+    k = aspect_number(c3, b)
+    return {
+        "q": [float(v) for v in q],
+        "residual": residual,
+        "det_J": det_j,
+        "aspect": None if k < 0 else k,
+        "signs": [c3, b],
+        "shoulder": sh,
+        "elbow": el,
+        "labels": generic_name(sh, el, c3, b),
+        "paper_name": paper_name,
+    }
 
 
 class IKBatch(Sequence[IKResult]):

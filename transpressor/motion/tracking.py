@@ -39,9 +39,9 @@ from ..ik.polish import newton_polish, pose_residual
 from ..robot import Transpressor
 from ..singularity import aspect_class
 from ..urdf import JOINT_LIMIT
+from ..singularity import ASPECTS  # aspect number -> (sign c3, sign B)
 from .toolpath import ToolPath, reduce_to_flange
 
-ASPECTS = ((1, 1), (1, -1), (-1, 1), (-1, -1))  # aspect number -> (sign c3, sign B)
 CLEAR_RATIO = 4.0
 MATCH_TOL = 1e-6  # rad: a Newton point and an exact IKS this close are one solution
 CONVERGED = 1e-11  # pose residual of an accepted corrector point
