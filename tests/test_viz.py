@@ -16,8 +16,8 @@ from click.testing import CliRunner
 from transpressor import Transpressor
 from transpressor.cli import main
 from transpressor.poses import paper_pose
-from transpressor.viewer_server import exposure_warning
-from transpressor.viz import show_solutions, start_viewer
+from viz.server import exposure_warning
+from viz.scene import show_solutions, start_viewer
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 

@@ -127,12 +127,12 @@ def engine_options(f):
 def _serve_until_interrupted(url: str, host: str) -> None:
     """Keep this process (and its meshcat server) alive until Ctrl-C, SIGTERM or SIGHUP.
 
-    Call it inside :func:`~.viewer_server.ending_with_signals`, which turns SIGTERM/SIGHUP
+    Call it inside :func:`viz.server.ending_with_signals`, which turns SIGTERM/SIGHUP
     into ``SystemExit`` and stops the server on the way out.
     """
     import time
 
-    from .viewer_server import exposure_warning
+    from viz.server import exposure_warning
 
     warning = exposure_warning(host)
     if warning:
@@ -219,8 +219,8 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool, host: str | None) -> None:
     """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
     from .poses import as_pose_batch
-    from .viewer_server import LOOPBACK, ending_with_signals
-    from .viz import show_solutions, start_viewer
+    from viz.server import LOOPBACK, ending_with_signals
+    from viz.scene import show_solutions, start_viewer
 
     try:
         T = as_pose_batch(poses[0])[0][0]
@@ -442,8 +442,8 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
 
     click.echo("\nSect. 4, singularity-free changes of solution:")
     click.echo(format_report(cusp_report(robot, progress=True)))
-    from .viewer_server import LOOPBACK, ending_with_signals
-    from .viz import show_solutions, start_viewer
+    from viz.server import LOOPBACK, ending_with_signals
+    from viz.scene import show_solutions, start_viewer
 
     host = host or LOOPBACK
     with ending_with_signals():  # the meshcat server ends with this command, however it ends

@@ -15,7 +15,7 @@ child started by :class:`ViewerServer`:
   :func:`ending_with_signals`, which turns SIGTERM/SIGHUP into ``SystemExit`` so the
   ``finally`` clauses run, as Ctrl-C does with ``KeyboardInterrupt``.
 
-Run as ``python -m transpressor.viewer_server --host H --parent-pid P``: prints
+Run as ``python -m viz.server --host H --parent-pid P``: prints
 ``zmq_url=...`` and ``web_url=...`` on stdout, then nothing more.
 """
 

@@ -23,14 +23,15 @@ import pinocchio as pin
 from meshcat.visualizer import ViewerWindow
 from pinocchio.visualize import MeshcatVisualizer
 
-from .paths import find_path, sample_polyline
-from .robot import Transpressor
-from .singularity import aspect_class, class_index
-from .viewer_server import LOOPBACK, ViewerServer
+from transpressor.paths import find_path, sample_polyline
+from transpressor.robot import Transpressor
+from transpressor.singularity import aspect_class, class_index
+
+from .server import LOOPBACK, ViewerServer
 
 
 class _Window(ViewerWindow):
-    """meshcat's window on a :class:`~.viewer_server.ViewerServer`: it owns the server
+    """meshcat's window on a :class:`~.server.ViewerServer`: it owns the server
     (``server_proc``, as meshcat's own does) and prints no URL (the caller says whether the
     server stays up)."""
 
@@ -45,7 +46,7 @@ class _Window(ViewerWindow):
 def start_viewer(host: str = LOOPBACK) -> meshcat.Visualizer:
     """A ``meshcat.Visualizer`` on a new server listening on ``host`` only (default loopback).
 
-    The server is a child process that ends with this one (see :mod:`.viewer_server`);
+    The server is a child process that ends with this one (see :mod:`.server`);
     ``vis.window.server.close()`` stops it earlier.
     """
     return meshcat.Visualizer(window=_Window(ViewerServer(host)))

@@ -1,0 +1,1 @@
+"""The browser viewer of the transpressor toolkit: meshcat scenes of the IKS, their server."""
