@@ -218,9 +218,11 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
 @click.option("--host", default=None, help="Interface the live viewer listens on (default 127.0.0.1: this machine only).")
 def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Path | None, no_server: bool, host: str | None) -> None:
     """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
-    from .poses import as_pose_batch
+    from viz.record import start_viewer
+    from viz.scene import show_solutions
     from viz.server import LOOPBACK, ending_with_signals
-    from viz.scene import show_solutions, start_viewer
+
+    from .poses import as_pose_batch
 
     try:
         T = as_pose_batch(poses[0])[0][0]
@@ -231,11 +233,11 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
     if no_server and host is not None:
         raise click.UsageError("--host applies to the live viewer only; drop it or --no-server")
     host = host or LOOPBACK
-    # The scene lives in a meshcat server even for --no-server (static_html asks it); it is
-    # stopped on every way out, and its URL is printed only when it stays up.
+    # A meshcat server only when it stays up (the page is written from the recorded scene);
+    # it is stopped on every way out, and its URL is printed only then.
     with ending_with_signals():
         try:
-            vis = start_viewer(host)
+            vis = None if no_server else start_viewer(host)
         except (RuntimeError, ValueError) as exc:
             raise click.ClickException(str(exc)) from exc
         try:
@@ -244,11 +246,13 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
             raise click.ClickException(str(exc)) from exc
         for m in v.messages:
             click.echo(m)
+        if path_ij and v.meta["path"] is None:  # no certified path: say so, never a page that looks like one
+            raise click.ClickException(v.messages[-1])
         for node in v.nodes:
             click.echo(f"  {node}")
         if html is not None:
             html.parent.mkdir(parents=True, exist_ok=True)
-            html.write_text(v.static_html())
+            html.write_text(v.page())
             click.echo(f"offline viewer written to {html}")
         if not no_server:
             _serve_until_interrupted(v.viewer.url(), host)
@@ -442,18 +446,19 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
 
     click.echo("\nSect. 4, singularity-free changes of solution:")
     click.echo(format_report(cusp_report(robot, progress=True)))
+    from viz.record import start_viewer
+    from viz.scene import show_solutions
     from viz.server import LOOPBACK, ending_with_signals
-    from viz.scene import show_solutions, start_viewer
 
     host = host or LOOPBACK
-    with ending_with_signals():  # the meshcat server ends with this command, however it ends
+    with ending_with_signals():  # the meshcat server (--serve) ends with this command, however it ends
         try:
-            vis = start_viewer(host)
+            vis = start_viewer(host) if serve else None
         except (RuntimeError, ValueError) as exc:
             raise click.ClickException(str(exc)) from exc
         v = show_solutions(robot, T, layout="grid", viewer=vis)
         html = out_dir / "viewer.html"
-        html.write_text(v.static_html())
+        html.write_text(v.page())
         click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
         if serve:
             _serve_until_interrupted(v.viewer.url(), host)

@@ -1,12 +1,20 @@
-"""Browser viewer (meshcat): every IKS of a pose from the real URDF model, the paper's circle
-construction (Fig. 3), and animated certified changes of solution.
+"""meshcat scenes of the IKS of one pose: every solution from the URDF model, the paper's circle
+construction (Fig. 3) and certified changes of solution.
 
-Each solution is its own Pinocchio ``MeshcatVisualizer`` on one shared ``meshcat.Visualizer``,
-under ``ik/sol_07_<configuration name>``, so the meshcat tree shows and hides them one by one.
-Colours group solutions by aspect class: class ``k`` owns a quarter of the hue circle and
-its members take distinct hues inside it. Known meshcat 0.3.2 pitfalls avoided: no
-Pinocchio camera helpers (they call methods that do not exist there) and primitive geometry
-only (colours are ignored on ``.dae`` meshes).
+Scene tree (one group per solution, so hiding a robot hides its ``p5``, label and target)::
+
+    ik/class_<k>_<signs>/sol_<ii>_<name>/robot/visuals/...   the URDF's geometry
+                                         p5                  the wrist point (on top)
+                                         target/...          target frame and circle S (grid)
+    target/...   target frame and circle S (overlay)
+    path/...     start/end ghosts, the moving robot, the tool's trace (see :func:`path_scene`)
+
+Colours: one colour-blind-safe hue per aspect class (Paul Tol's "bright" scheme, whose hues
+stay apart under the common colour-vision deficiencies), members of a class told apart by
+lightness. Only the URDF's coloured parts (the joint axes) take the solution's colour: its
+grey links stay grey, so each solution still reads as a robot. Known meshcat 0.3.2 pitfalls
+avoided: no Pinocchio camera helpers (they call methods that do not exist there) and
+primitive geometry only (colours are ignored on ``.dae`` meshes).
 """
 
 from __future__ import annotations
@@ -20,46 +28,46 @@ import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
 import pinocchio as pin
-from meshcat.visualizer import ViewerWindow
 from pinocchio.visualize import MeshcatVisualizer
 
 from transpressor.paths import find_path, sample_polyline
+from transpressor.poses import describe_pose
 from transpressor.robot import Transpressor
 from transpressor.singularity import aspect_class, class_index
 
-from .server import LOOPBACK, ViewerServer
+from .record import recording_viewer, start_viewer  # noqa: F401  (start_viewer: the public entry point)
+
+# Paul Tol's "bright" blue, yellow, green, purple: classes (+,+), (+,-), (-,+), (-,-).
+CLASS_HEX = ("#4477AA", "#CCBB44", "#228833", "#AA3377")
+SINGULAR_HEX = "#999999"  # a near-singular IKS belongs to no class
+ON_TOP = 10  # renderOrder of the markers drawn over the robots (depthTest off)
+FOV = 30.0  # degrees, vertical; narrower than meshcat's 75 so the grid is not distorted
+VIEWS = {"grid": (12.0, 8.0), "overlay": (35.0, 22.0)}  # (azimuth, elevation) in degrees, from the front (-y)
 
 
-class _Window(ViewerWindow):
-    """meshcat's window on a :class:`~.server.ViewerServer`: it owns the server
-    (``server_proc``, as meshcat's own does) and prints no URL (the caller says whether the
-    server stays up)."""
-
-    def __init__(self, server: ViewerServer) -> None:
-        self.server = server
-        self.server_proc = server.proc
-        self.zmq_url = server.zmq_url
-        self.web_url = server.web_url
-        self.connect_zmq()
+def _hex_rgb(h: str) -> tuple[float, float, float]:
+    return tuple(int(h[k : k + 2], 16) / 255 for k in (1, 3, 5))
 
 
-def start_viewer(host: str = LOOPBACK) -> meshcat.Visualizer:
-    """A ``meshcat.Visualizer`` on a new server listening on ``host`` only (default loopback).
+def rgb_hex(rgb) -> str:
+    return "#" + "".join(f"{round(255 * min(max(c, 0.0), 1.0)):02x}" for c in rgb[:3])
 
-    The server is a child process that ends with this one (see :mod:`.server`);
-    ``vis.window.server.close()`` stops it earlier.
-    """
-    return meshcat.Visualizer(window=_Window(ViewerServer(host)))
+
+def class_colour(k: int) -> tuple[float, float, float]:
+    """RGB of aspect class ``k`` (index of :func:`transpressor.singularity.class_index`)."""
+    return _hex_rgb(CLASS_HEX[k]) if 0 <= k < len(CLASS_HEX) else _hex_rgb(SINGULAR_HEX)
 
 
 def solution_colours(class_ids: np.ndarray) -> list[tuple[float, float, float]]:
-    """RGB per solution: hue sector by class, distinct hues within a class."""
+    """RGB per solution: the class's hue, members spread in lightness (HLS) from dark to light."""
     out = []
-    for i, k in enumerate(class_ids):
+    for i, k in enumerate(np.asarray(class_ids)):
         members = np.flatnonzero(class_ids == k)
         rank = int(np.flatnonzero(members == i)[0])
-        hue = (int(k) * 0.25 + rank * 0.25 / max(len(members), 1)) % 1.0
-        out.append(colorsys.hsv_to_rgb(hue, 0.85, 0.95))
+        h, l, s = colorsys.rgb_to_hls(*class_colour(int(k)))
+        if len(members) > 1:
+            l = 0.30 + 0.30 * rank / (len(members) - 1)
+        out.append(colorsys.hls_to_rgb(h, l, s))
     return out
 
 
@@ -67,9 +75,152 @@ def _slug(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "_", name).strip("_")[:60]
 
 
+_ABBREVIATIONS = (("shoulder ", ""), ("elbow ", ""), ("no wrist flip", "no flip"), ("not flipped", "no flip"),
+                  ("wrist flipped", "flip"), ("flipped", "flip"))
+
+
+def short_name(res, i: int) -> str:
+    """A short name of IKS ``i`` for its label: the paper's family name where the closed form
+    gave one, else the general shoulder/elbow label, abbreviated (``"left, up, no flip"``);
+    the class is the label's colour."""
+    name = res.config_names[i] if res.config_names is not None else ", ".join(res.names[i].split(", ")[:2])
+    for long, short in _ABBREVIATIONS:
+        name = name.replace(long, short)
+    return name
+
+
+def signs_text(signs) -> str:
+    return " ".join(f"{f}{'+' if s > 0 else '-' if s < 0 else '0'}" for f, s in zip(("c3", "B"), signs))
+
+
+# ----------------------------------------------------------------- geometry helpers
+def _on_top(cls):
+    """meshcat object type drawn after everything else and through it (``renderOrder``, no depth test)."""
+
+    class OnTop(cls):
+        def lower(self):
+            data = super().lower()
+            data["object"]["renderOrder"] = ON_TOP
+            return data
+
+    OnTop._type = cls._type
+    return OnTop
+
+
+OnTopMesh = _on_top(mg.Mesh)
+
+
+def _on_top_material(rgb, opacity: float = 1.0) -> mg.MeshLambertMaterial:
+    return mg.MeshLambertMaterial(color=int(rgb_hex(rgb)[1:], 16), opacity=opacity, transparent=True, depthTest=False, depthWrite=False)
+
+
+def tube(points: np.ndarray, radius: float, sides: int = 10) -> mg.TriangularMeshGeometry:
+    """A tube of ``radius`` along the polyline ``points`` ``(n, 3)`` (normals by parallel transport)."""
+    P = np.asarray(points, dtype=float)
+    t = np.gradient(P, axis=0)
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+    normals = np.empty_like(P)
+    ref = np.eye(3)[np.argmin(np.abs(t[0]))]
+    n = np.cross(t[0], ref)
+    for k in range(len(P)):  # parallel transport: no twist along the curve
+        n = n - np.dot(n, t[k]) * t[k]
+        if np.linalg.norm(n) < 1e-9:
+            n = np.cross(t[k], np.eye(3)[np.argmin(np.abs(t[k]))])
+        normals[k] = n = n / np.linalg.norm(n)
+    binormals = np.cross(t, normals)
+    ang = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    ring = np.cos(ang)[None, :, None] * normals[:, None] + np.sin(ang)[None, :, None] * binormals[:, None]
+    verts = (P[:, None] + radius * ring).reshape(-1, 3)
+    k, s = np.meshgrid(np.arange(len(P) - 1), np.arange(sides), indexing="ij")
+    a, b = k * sides + s, k * sides + (s + 1) % sides
+    faces = np.concatenate([np.stack([a, b, b + sides], -1), np.stack([a, b + sides, a + sides], -1)]).reshape(-1, 3)
+    return mg.TriangularMeshGeometry(verts.astype(np.float32), faces.astype(np.uint32))
+
+
+def draw_target(vis: meshcat.Visualizer, robot: Transpressor, T: np.ndarray, scale: float) -> None:
+    """Target frame (x red, y green, z blue) and the circle S of radius a5 about p_E in the
+    x_E y_E plane (paper Fig. 3), drawn over the robots."""
+    p = T[:3, 3]
+    w = 0.012 * scale
+    for axis, hexc in zip(range(3), ("#d62728", "#2ca02c", "#1f77b4")):
+        seg = np.stack([p, p + 0.3 * scale * T[:3, axis]])
+        vis[f"axis_{'xyz'[axis]}"].set_object(OnTopMesh(tube(seg, w, 8), _on_top_material(_hex_rgb(hexc))))
+    phi = np.linspace(0, 2 * np.pi, 97)
+    pts = p + robot.a5 * (np.cos(phi)[:, None] * T[:3, 0] + np.sin(phi)[:, None] * T[:3, 1])
+    vis["circle_S"].set_object(OnTopMesh(tube(pts, 0.6 * w, 6), _on_top_material((0.1, 0.1, 0.1))))
+
+
+def fit_camera(lo: np.ndarray, hi: np.ndarray, azimuth: float, elevation: float, aspect: float = 4 / 3, fov: float = FOV):
+    """Camera looking at the box ``[lo, hi]`` from (``azimuth``, ``elevation``) degrees off the
+    front (``-y``), at the distance that fits the box in the frame. Returns ``(centre, offset)``
+    (camera position = centre + offset). The page's script repeats this for the real aspect."""
+    az, el = np.radians([azimuth, elevation])
+    back = np.array([np.sin(az) * np.cos(el), -np.cos(az) * np.cos(el), np.sin(el)])  # from the centre to the camera
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    centre = (lo + hi) / 2
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - centre
+    th = np.tan(np.radians(fov) / 2)
+    dist = max(np.abs(corners @ up).max() / th, np.abs(corners @ right).max() / (th * aspect)) + np.abs(corners @ back).max()
+    return centre, 1.08 * dist * back
+
+
+def set_camera(vis: meshcat.Visualizer, centre: np.ndarray, offset: np.ndarray) -> None:
+    """meshcat's default camera at ``centre + offset``.
+
+    meshcat-python cannot move the orbit controls' target (the world origin), so a live
+    meshcat page looks at the origin from there; the pages of :mod:`.page` aim at ``centre``.
+    """
+    vis["/Cameras/default"].set_transform(np.eye(4))
+    # The camera node lives in a y-up frame: world (x, y, z) is (x, z, -y) there.
+    eye = np.asarray(centre) + offset
+    cam = vis["/Cameras/default/rotated/<object>"]
+    cam.set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+    cam.set_property("fov", FOV)
+
+
+# ----------------------------------------------------------------- robots
+def _coloured_visual(visual: pin.GeometryModel, rgb, alpha: float) -> pin.GeometryModel:
+    """A copy of the URDF's visual model: its coloured parts in ``rgb``, its grey parts kept."""
+    gm = visual.copy()
+    for g in gm.geometryObjects:
+        c = np.array(g.meshColor, dtype=float)
+        if colorsys.rgb_to_hsv(*c[:3])[1] > 0.3:
+            c[:3] = rgb
+        c[3] = alpha
+        g.meshColor = c
+    return gm
+
+
+def add_robot(vis: meshcat.Visualizer, robot: Transpressor, node: str, q, rgb, alpha: float = 1.0) -> MeshcatVisualizer:
+    """One robot (the URDF's visual geometry) under ``node``, at ``q``."""
+    models = robot.model()
+    v = MeshcatVisualizer(models.model, None, _coloured_visual(models.visual, rgb, alpha))
+    v.initViewer(viewer=vis, loadModel=False)
+    v.loadViewerModel(rootNodeName=node)
+    v.display(np.asarray(q, dtype=float))
+    return v
+
+
+def geometry_transforms(v: MeshcatVisualizer, qs: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """Node paths of ``v``'s geometry and their placements along ``qs``: ``(frames, geoms, 16)``,
+    column-major as three.js (and meshcat's ``set_transform``) want them."""
+    gm, gd = v.visual_model, v.visual_data
+    nodes = ["/meshcat/" + v.getViewerNodeName(g, pin.GeometryType.VISUAL) for g in gm.geometryObjects]
+    out = np.empty((len(qs), len(nodes), 16))
+    for k, q in enumerate(qs):
+        pin.forwardKinematics(v.model, v.data, q)
+        pin.updateGeometryPlacements(v.model, v.data, gm, gd)
+        for g, oMg in enumerate(gd.oMg):
+            out[k, g] = oMg.homogeneous.T.ravel()
+    return nodes, out
+
+
 @dataclass
 class SolutionView:
-    """What :func:`show_solutions` built: the shared viewer, one Pinocchio visualizer per IKS."""
+    """What :func:`show_solutions` built: the viewer, one Pinocchio visualizer per IKS and the
+    page's metadata (``meta``: JSON-ready, read by ``viz/static/viewer.js``)."""
 
     viewer: meshcat.Visualizer
     visualizers: list[MeshcatVisualizer]
@@ -78,37 +229,45 @@ class SolutionView:
     nodes: list[str]
     colours: list[tuple[float, float, float]]
     offsets: np.ndarray
+    meta: dict
+    robot: Transpressor
     messages: list[str] = field(default_factory=list)
 
-    def static_html(self) -> str:
-        """Self-contained HTML of the scene (animation included), opens offline."""
-        return self.viewer.static_html()
+    def page(self) -> str:
+        """Self-contained HTML page of the scene: header, legend, labels, path playback; opens offline."""
+        from .page import static_page
+
+        return static_page(self)
+
+    static_html = page
 
 
-def frame_camera(vis: meshcat.Visualizer, center: np.ndarray, distance: float) -> None:
-    """Aim the default camera at ``center`` from ``distance`` (meshcat's own properties only)."""
-    vis["/Cameras/default"].set_transform(tf.translation_matrix(center))
-    # The camera node lives in a y-up frame: (x, y, z) there is world (x, z, -y).
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [0.7 * distance, 0.55 * distance, 0.7 * distance])
+def _bounds(robot: Transpressor, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Box around each robot: its joint origins, the pedestal and a margin for the axis cylinders."""
+    scale = robot.reach
+    pts = robot.frames(q)[..., :3, 3]  # (n, 7, 3)
+    base = np.broadcast_to([0.0, 0.0, robot.d1 - 0.25 * scale], (len(q), 1, 3))
+    pts = np.concatenate([pts, base, np.zeros((len(q), 1, 3))], axis=1)
+    m = 0.13 * scale
+    return pts.min(axis=1) - m, pts.max(axis=1) + m
 
 
-def _grid_offsets(n: int, spacing: float) -> np.ndarray:
-    cols = int(np.ceil(np.sqrt(max(n, 1))))
-    return np.array([[spacing * (i % cols), -spacing * (i // cols), 0.0] for i in range(n)])
-
-
-def _draw_target(vis, T, scale, prefix):
-    vis[f"{prefix}/target"].set_object(mg.triad(scale))
-    vis[f"{prefix}/target"].set_transform(T)
-
-
-def _draw_circle(vis, robot, T, prefix):
-    """The circle S of radius a5 about p_E in the x_E y_E plane (paper Fig. 3)."""
-    phi = np.linspace(0, 2 * np.pi, 97)
-    pts = T[:3, 3][:, None] + robot.a5 * (np.cos(phi) * T[:3, 0][:, None] + np.sin(phi) * T[:3, 1][:, None])
-    vis[f"{prefix}/circle_S"].set_object(
-        mg.Line(mg.PointsGeometry(pts.astype(np.float32)), mg.LineBasicMaterial(color=0xFF8800, linewidth=3))
-    )
+def grid_offsets(robot: Transpressor, q: np.ndarray, class_ids: np.ndarray, aspect: float = 4 / 3) -> np.ndarray:
+    """One row per class (top to bottom in class order), members side by side along x, each
+    robot centred in a cell of the largest robot's size; columns spread out to fill a frame of
+    width/height ``aspect`` (the arms are tall and narrow: room for their labels)."""
+    lo, hi = _bounds(robot, q)
+    cell = (hi - lo).max(axis=0) * [1.08, 1.0, 1.08]
+    rows = sorted(set(int(k) for k in class_ids))
+    cols = max(int(np.sum(class_ids == k)) for k in rows)
+    cell[0] = max(cell[0], 0.92 * aspect * cell[2] * len(rows) / cols)
+    centre = (lo + hi) / 2
+    offsets = np.zeros((len(q), 3))
+    for r, k in enumerate(rows):
+        members = np.flatnonzero(class_ids == k)
+        for c, i in enumerate(members):
+            offsets[i] = [c * cell[0] - centre[i, 0], -centre[i, 1], -r * cell[2] - centre[i, 2]]
+    return offsets
 
 
 def show_solutions(
@@ -119,87 +278,140 @@ def show_solutions(
     path: tuple[int, int] | None = None,
     opacity: float | None = None,
 ) -> SolutionView:
-    """Show all IKS of pose ``T``; optionally animate the certified path between two of them.
+    """Show all IKS of pose ``T``; optionally the certified path between two of them.
 
     Parameters
     ----------
-    layout : ``"overlay"`` (all at the base, semi-transparent) or ``"grid"`` (side by side,
-        the target frame drawn at each copy).
-    viewer : a ``meshcat.Visualizer`` to draw into (default: :func:`start_viewer`, a new
-        server on 127.0.0.1).
-    path : ``(I, J)`` solution indices to animate (meshcat ``Animation``) with the tool's trace.
+    layout : ``"overlay"`` (all at the base, semi-transparent, the target frame, circle S
+        and each ``p5`` drawn over them) or ``"grid"`` (one row per aspect class, seen from
+        the front, each robot with its own target).
+    viewer : a recording ``meshcat.Visualizer`` (:func:`viz.record.start_viewer` for a live
+        server; default: :func:`viz.record.recording_viewer`, no server).
+    path : ``(I, J)`` solution indices: the certified path between them (:func:`path_scene`);
+        when there is none, a message says why and nothing is animated.
     """
     if layout not in ("overlay", "grid"):
         raise ValueError(f"layout must be 'overlay' or 'grid', got {layout!r}")
     res = robot.ik(T)
-    vis = viewer if viewer is not None else start_viewer()
+    T = res.pose
+    vis = viewer if viewer is not None else recording_viewer()
     vis.delete()
-    messages = [f"{res.count} solutions" + (" (a continuous family: none drawn)" if res.infinite else "")]
-    models = robot.model()
-    scale = robot.a2 + robot.d4 + robot.a5
     n = res.count
-    offsets = _grid_offsets(n, 2.4 * scale) if layout == "grid" else np.zeros((n, 3))
-    if n == 0 or layout == "overlay":
-        _draw_target(vis, T, 0.3 * scale, "target")
-        _draw_circle(vis, robot, T, "target")
-    idx = class_index(aspect_class(robot, res.q))[0] if n else np.zeros(0, int)
+    messages = [f"{n} solutions" + (" (a continuous family: none drawn)" if res.infinite else "")]
+    scale = robot.reach
+    classes = aspect_class(robot, res.q) if n else np.zeros((0, 2), int)
+    idx, present = class_index(classes) if n else (np.zeros(0, int), [])
+    # A near-singular IKS (a sign 0) is in no class: it gets the grey and its own legend entry.
+    idx = np.array([k if 0 not in present[k] else len(CLASS_HEX) + k for k in idx], dtype=int)
     colours = solution_colours(idx)
-    alpha = opacity if opacity is not None else (0.55 if layout == "overlay" else 1.0)
-    names = res.config_names or res.names
-    visualizers, nodes = [], []
+    alpha = opacity if opacity is not None else (0.45 if layout == "overlay" else 1.0)
+    names = list(res.names)
+    offsets = grid_offsets(robot, res.q, idx) if (layout == "grid" and n) else np.zeros((n, 3))
     frames = robot.frames(res.q) if n else np.zeros((0, 7, 4, 4))
+    if layout == "overlay" or n == 0:
+        draw_target(vis["target"], robot, T, scale)
+    visualizers, nodes, sols = [], [], []
+    lo_all, hi_all = _bounds(robot, res.q) if n else (np.full((1, 3), -scale / 2), np.full((1, 3), scale / 2))
     for i in range(n):
-        node = f"ik/sol_{i:02d}_{_slug(names[i])}"
-        v = MeshcatVisualizer(models.model, models.collision, models.visual)
-        v.initViewer(viewer=vis, loadModel=False)
-        v.loadViewerModel(rootNodeName=node, visual_color=[*colours[i], alpha])
-        off = tf.translation_matrix(offsets[i])
-        vis[node].set_transform(off)
-        v.display(res.q[i])
-        p5 = frames[i, 4, :3, 3]
-        vis[f"{node}_p5"].set_object(mg.Sphere(0.03 * scale), mg.MeshLambertMaterial(color=0xFF8800))
-        vis[f"{node}_p5"].set_transform(off @ tf.translation_matrix(p5))
+        k = int(idx[i])
+        signs = present[k % len(CLASS_HEX)] if k >= len(CLASS_HEX) else present[k]
+        group = f"ik/class_{k}_{_slug(signs_text(signs))}"
+        node = f"{group}/sol_{i:02d}_{_slug(names[i])}"
+        vis[node].set_transform(tf.translation_matrix(offsets[i]))
+        visualizers.append(add_robot(vis, robot, f"{node}/robot", res.q[i], colours[i], alpha))
+        vis[f"{node}/p5"].set_object(OnTopMesh(mg.Sphere(0.028 * scale), _on_top_material(colours[i])))
+        vis[f"{node}/p5"].set_transform(tf.translation_matrix(frames[i, 4, :3, 3]))
         if layout == "grid":
-            _draw_target(vis, off @ T, 0.25 * scale, f"{node}_target")
-            _draw_circle(vis, robot, off @ T, f"{node}_target")
-        visualizers.append(v)
+            draw_target(vis[f"{node}/target"], robot, T, 0.8 * scale)
         nodes.append(node)
-    if n and layout == "grid":
-        lo, hi = offsets.min(axis=0), offsets.max(axis=0)
-        frame_camera(vis, (lo + hi) / 2 + [0, 0, 0.3 * scale], 0.72 * np.linalg.norm(hi - lo) + 1.5 * scale)
+        top = np.array([(lo_all[i, 0] + hi_all[i, 0]) / 2, (lo_all[i, 1] + hi_all[i, 1]) / 2, hi_all[i, 2]])
+        anchor = offsets[i] + (top if layout == "grid" else frames[i, 2, :3, 3])  # overlay: at the elbow
+        # IKS sharing an elbow (they differ in the wrist): stack their labels upwards.
+        anchor = anchor + [0, 0, 0.07 * scale * sum(np.linalg.norm(np.array(o["label"]) - anchor) < 0.05 * scale for o in sols)]
+        sols.append({
+            "i": i, "name": names[i], "short": short_name(res, i), "class": k, "signs": [int(s) for s in signs],
+            "colour": rgb_hex(colours[i]), "node": "/meshcat/" + node, "label": [float(v) for v in anchor],
+            "q": [float(v) for v in res.q[i]], "det_j": float(robot.det_jacobian(res.q[i])),
+            "residual": float(res.residuals[i]),
+        })
+    if n:
+        lo, hi = (lo_all + offsets).min(axis=0), (hi_all + offsets).max(axis=0)
     else:
-        frame_camera(vis, np.array([0.0, 0.0, 0.4 * scale]), 1.9 * scale)
-    view = SolutionView(vis, visualizers, res.q, list(names), nodes, colours, offsets, messages)
+        lo, hi = T[:3, 3] - scale / 2, T[:3, 3] + scale / 2
+    az, el = VIEWS[layout]
+    set_camera(vis, *fit_camera(lo, hi, az, el))
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])  # light: the class hues read best on it
+    vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
+    if layout == "grid":
+        for helper in ("/Grid", "/Axes"):  # the floor grid would cut through the rows
+            vis[helper].set_property("visible", False)
+    class_list = []
+    for k in sorted(set(int(k) for k in idx)):
+        members = [s["i"] for s in sols if s["class"] == k]
+        class_list.append({"k": k, "signs": sols[members[0]]["signs"], "colour": rgb_hex(class_colour(k)),
+                           "members": members, "node": sols[members[0]]["node"].rsplit("/", 1)[0],
+                           "singular": k >= len(CLASS_HEX)})
+    meta = {
+        "title": f"Transpressor: {n} IKS of {describe_pose(T)}",
+        "design": {"a2": robot.a2, "d4": robot.d4, "a5": robot.a5, "d1": robot.d1},
+        "pose": describe_pose(T), "count": n, "infinite": bool(res.infinite), "method": res.method,
+        "layout": layout, "solutions": sols, "classes": class_list,
+        "camera": {"lo": [float(v) for v in lo], "hi": [float(v) for v in hi], "azimuth": az, "elevation": el, "fov": FOV},
+        "path": None,
+    }
+    view = SolutionView(vis, visualizers, res.q, names, nodes, colours, offsets, meta, robot, messages)
     if path is not None:
         animate_path(robot, view, *path)
     return view
 
 
-def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames: int = 90) -> bool:
-    """Animate solution ``i`` moving to ``j`` along a certified path; False (and a message) if none."""
+def path_scene(robot: Transpressor, vis: meshcat.Visualizer, q: np.ndarray, i: int, j: int, colours, frames: int = 120, offset=None):
+    """The certified path from IKS ``q[i]`` to ``q[j]`` under ``path/``: start and end ghosts,
+    the moving robot (opaque, in the class colour), the tool's trace as a tube.
+
+    Returns ``(result, data)``: the :class:`transpressor.paths.PathResult` and, when certified,
+    the page's path record ``{"i", "j", "nodes", "frames", "t", "det_j", "bound", "reason"}``
+    (``frames``: ``(frames, geoms, 16)`` column-major placements of the moving robot's geometry).
+    """
+    result = find_path(robot, q[i], q[j])
+    if result.status != "certified":
+        return result, None
+    qs = sample_polyline(result.certificate.waypoints, frames)
+    off = np.zeros(3) if offset is None else np.asarray(offset, float)
+    vis["path"].set_transform(tf.translation_matrix(off))
+    add_robot(vis, robot, "path/start", q[i], colours[i], 0.22)
+    add_robot(vis, robot, "path/end", q[j], colours[j], 0.22)
+    h, l, s = colorsys.rgb_to_hls(*colours[i])
+    moving = add_robot(vis, robot, "path/moving", q[i], colorsys.hls_to_rgb(h, 0.5, min(1.0, s + 0.2)), 1.0)
+    trace = robot.fk(qs)[:, :3, 3]
+    vis["path/trace"].set_object(mg.Mesh(tube(trace, 0.012 * robot.reach), mg.MeshLambertMaterial(color=0x222222)))
+    nodes, placements = geometry_transforms(moving, qs)
+    det = robot.det_jacobian(qs)
+    data = {
+        "i": int(i), "j": int(j), "nodes": nodes, "frames": np.round(placements, 6).tolist(),
+        "t": np.linspace(0, 1, frames).tolist(), "det_j": [float(v) for v in det],
+        "bound": float(result.certificate.lower_bound), "reason": result.reason,
+    }
+    lo, hi = _bounds(robot, np.vstack([qs[::8], qs[-1:]]))
+    az, el = VIEWS["overlay"]
+    data["camera"] = {"lo": (lo.min(axis=0) + off).tolist(), "hi": (hi.max(axis=0) + off).tolist(),
+                      "azimuth": az, "elevation": el, "fov": FOV}
+    return result, data
+
+
+def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames: int = 120) -> bool:
+    """Add the certified path ``i -> j`` to ``view`` (played in a loop by the page); False (and
+    a message saying why) if there is none."""
     n = len(view.q)
     if not (0 <= i < n and 0 <= j < n) or i == j:
         raise ValueError(f"solution indices must be two different integers in [0, {n - 1}], got {i} and {j}")
-    result = find_path(robot, view.q[i], view.q[j])
-    if result.status != "certified":
-        view.messages.append(f"no certified path between solutions {i} and {j}: {result.reason}")
+    result, data = path_scene(robot, view.viewer, view.q, i, j, view.colours, frames, view.offsets[i])
+    if data is None:
+        view.messages.append(f"no certified path between solutions {i} and {j}: {result.status}, {result.reason}")
         return False
-    qs = sample_polyline(result.certificate.waypoints, frames)
-    v = view.visualizers[i]
-    off = tf.translation_matrix(view.offsets[i])
-    anim = meshcat.animation.Animation(default_framerate=30)
-    gm, gd = v.visual_model, v.visual_data
-    for k, q in enumerate(qs):
-        pin.forwardKinematics(v.model, v.data, q)
-        pin.updateGeometryPlacements(v.model, v.data, gm, gd)
-        with anim.at_frame(view.viewer, k) as frame:
-            for g, oMg in zip(gm.geometryObjects, gd.oMg):
-                frame[v.getViewerNodeName(g, pin.GeometryType.VISUAL)].set_transform(oMg.homogeneous)
-    view.viewer.set_animation(anim, play=True, repetitions=0)
-    trace = (off @ np.c_[robot.fk(qs)[:, :3, 3], np.ones(len(qs))].T)[:3]
-    view.viewer["path/trace"].set_object(
-        mg.Line(mg.PointsGeometry(trace.astype(np.float32)), mg.LineBasicMaterial(color=0x000000, linewidth=3))
+    view.meta["path"] = data
+    view.meta["title"] = f"Transpressor: certified change of solution {i} -> {j} at {view.meta['pose']}"
+    view.messages.append(
+        f"animating solution {i} -> {j}: certified singularity-free, |det J| >= {data['bound']:.3g} ({result.reason})"
     )
-    bound = result.certificate.lower_bound
-    view.messages.append(f"animating solution {i} -> {j}: certified singularity-free, |det J| >= {bound:.3g} ({result.reason})")
     return True
