@@ -259,6 +259,38 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
 
 
 @main.command()
+@click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True, help="Port of the page (0: any free port).")
+@click.option("--no-browser", is_flag=True, help="Do not open a browser; just print the URL.")
+@click.option("--host", default=None, help="Interface to listen on (default 127.0.0.1: this machine only).")
+def explore(port: int, no_browser: bool, host: str | None) -> None:
+    """Interactive explorer in the browser: pose and design inputs, all IKS live, certified paths."""
+    import time
+    import webbrowser
+
+    from viz.explore import ExplorerServer
+    from viz.server import LOOPBACK, exposure_warning
+
+    host = host or LOOPBACK
+    try:
+        server = ExplorerServer(host, port)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
+    warning = exposure_warning(host)
+    if warning:
+        click.echo(warning.replace("the viewer", "the explorer"), err=True)
+    click.echo(f"explorer at {server.url}  (Ctrl-C to stop)", err=False)
+    if not no_browser:
+        webbrowser.open(server.url, new=2)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+
+
+@main.command()
 @robot_options
 @click.option("--family", type=click.Choice(["zaxis", "vertical"]), required=True, help="Which closed-form family.")
 @click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=Path("counts.png"), show_default=True)

@@ -365,15 +365,18 @@ def show_solutions(
     return view
 
 
-def path_scene(robot: Transpressor, vis: meshcat.Visualizer, q: np.ndarray, i: int, j: int, colours, frames: int = 120, offset=None):
+def path_scene(robot: Transpressor, vis: meshcat.Visualizer, q: np.ndarray, i: int, j: int, colours, frames: int = 120,
+               offset=None, result=None):
     """The certified path from IKS ``q[i]`` to ``q[j]`` under ``path/``: start and end ghosts,
     the moving robot (opaque, in the class colour), the tool's trace as a tube.
 
     Returns ``(result, data)``: the :class:`transpressor.paths.PathResult` and, when certified,
     the page's path record ``{"i", "j", "nodes", "frames", "t", "det_j", "bound", "reason"}``
-    (``frames``: ``(frames, geoms, 16)`` column-major placements of the moving robot's geometry).
+    (``frames``: ``(frames, geoms, 16)`` column-major placements of the moving robot's geometry,
+    ``q``: the sampled joint trajectory). ``result``: :func:`transpressor.paths.find_path`'s
+    verdict from ``q[i]`` to ``q[j]`` if already known.
     """
-    result = find_path(robot, q[i], q[j])
+    result = result if result is not None else find_path(robot, q[i], q[j])
     if result.status != "certified":
         return result, None
     qs = sample_polyline(result.certificate.waypoints, frames)
@@ -389,7 +392,7 @@ def path_scene(robot: Transpressor, vis: meshcat.Visualizer, q: np.ndarray, i: i
     det = robot.det_jacobian(qs)
     data = {
         "i": int(i), "j": int(j), "nodes": nodes, "frames": np.round(placements, 6).tolist(),
-        "t": np.linspace(0, 1, frames).tolist(), "det_j": [float(v) for v in det],
+        "t": np.linspace(0, 1, frames).tolist(), "det_j": [float(v) for v in det], "q": qs.tolist(),
         "bound": float(result.certificate.lower_bound), "reason": result.reason,
     }
     lo, hi = _bounds(robot, np.vstack([qs[::8], qs[-1:]]))
