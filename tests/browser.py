@@ -58,3 +58,25 @@ def hue_present(img: np.ndarray, changed: np.ndarray, rgb, tol: float = 0.02, mi
     dh = np.abs((hsv[..., 0] - h0 + 0.5) % 1.0 - 0.5)
     hit = changed & (dh < tol) & (hsv[..., 1] > 0.45) & (hsv[..., 2] > 0.15)
     return int(hit.sum()) >= min_pixels
+
+
+
+def live_screenshots(url: str, out_dir: Path, steps, wait_ms: int = 2500) -> list[np.ndarray]:
+    """Screenshots of a live page (one with a websocket, where ``--virtual-time-budget`` may
+    never run out) through Playwright on the same chromium: for each callable in ``steps``,
+    call it, reload the page, wait ``wait_ms`` of real time and take a shot."""
+    import matplotlib.image as mpimg
+    from playwright.sync_api import sync_playwright
+
+    shots = []
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
+        page = b.new_page(viewport={"width": 800, "height": 600})
+        for k, step in enumerate(steps):
+            step()
+            page.goto(url)
+            page.wait_for_timeout(wait_ms)
+            page.screenshot(path=out_dir / f"live_{k}.png")
+            shots.append(mpimg.imread(out_dir / f"live_{k}.png")[..., :3])
+        b.close()
+    return shots

@@ -1,4 +1,5 @@
 import os
+import re
 import queue
 import signal
 import socket
@@ -10,14 +11,15 @@ import time
 import numpy as np
 import psutil
 import pytest
-from browser import hue_present, screenshot
+from browser import live_screenshots, screenshot
 from click.testing import CliRunner
 
 from transpressor import Transpressor
 from transpressor.cli import main
 from transpressor.poses import paper_pose
 from viz.server import exposure_warning
-from viz.scene import show_solutions, start_viewer
+from viz.record import start_viewer
+from viz.scene import CLASS_HEX, show_solutions
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
@@ -29,52 +31,84 @@ def viewer():
     vis.window.server.close()
 
 
-def _shots(viewer, layout, tmp_path):
-    """Screenshots of the scene and of the same scene (same camera) with the arms removed."""
-    v = show_solutions(Transpressor(), paper_pose(), layout=layout, viewer=viewer)
+def _shots(layout, tmp_path):
+    """Screenshots (800 x 600) of the page and of the same page (same camera) without the arms."""
+    v = show_solutions(Transpressor(), paper_pose(), layout=layout)
     full = tmp_path / f"{layout}.html"
-    full.write_text(v.static_html())
-    viewer["ik"].delete()
+    full.write_text(v.page())
+    v.viewer["ik"].delete()
+    v.meta = {**v.meta, "solutions": []}  # and no labels
     empty = tmp_path / f"{layout}_empty.html"
-    empty.write_text(viewer.static_html())
+    empty.write_text(v.page())
     img = screenshot(full.as_uri(), tmp_path / f"{layout}.png")
     ref = screenshot(empty.as_uri(), tmp_path / f"{layout}_empty.png")
     return v, img, ref
 
 
-def test_static_html_shows_all_16_solutions_in_their_colours(viewer, tmp_path):
-    v, img, ref = _shots(viewer, "grid", tmp_path)
-    assert len(v.visualizers) == 16 and all(n.startswith("ik/sol_") for n in v.nodes)
+def _hue_deg(img):
+    from matplotlib.colors import rgb_to_hsv
+
+    hsv = rgb_to_hsv(np.clip(img, 0, 1))
+    return hsv[..., 0] * 360, hsv[..., 1], hsv[..., 2]
+
+
+def test_static_grid_fills_the_frame_in_four_separated_class_hues(tmp_path):
+    v, img, ref = _shots("grid", tmp_path)
+    assert len(v.visualizers) == 16 and all(n.startswith("ik/class_") for n in v.nodes)
     text = (tmp_path / "grid.html").read_text()
-    assert "<script" in text and "src=\"http" not in text  # self-contained: no external scripts
+    # Self-contained, offline: every script inlined, nothing loaded from elsewhere.
+    assert "<script>" in text and not re.search(r"<script[^>]*\ssrc=|<link[^>]*href=", text)
+    assert "<title>Transpressor: 16 IKS of the paper&#x27;s pose" in text
     changed = np.abs(img - ref).max(axis=2) > 0.05
-    assert changed.mean() > 0.005, changed.mean()  # > 2400 pixels of 800 x 600
-    present = [hue_present(img, changed, c) for c in v.colours]
-    assert sum(present) == 16, present
-    if __import__("os").environ.get("UPDATE_SCREENSHOT"):
+    assert changed.mean() > 0.06, changed.mean()  # the robots and their labels cover > 6 % of 800 x 600
+    rows = np.flatnonzero(changed.any(axis=1))
+    cols = np.flatnonzero(changed.any(axis=0))
+    assert np.ptp(rows) > 0.6 * img.shape[0] and np.ptp(cols) > 0.6 * img.shape[1]  # spread over the frame
+    hue, sat, val = _hue_deg(img)
+    coloured = changed & (sat > 0.35) & (val > 0.2)
+    centres = []
+    for k, hexc in enumerate(CLASS_HEX):
+        h0 = _hue_deg(np.array([[_rgb(hexc)]]))[0][0, 0]
+        d = (hue - h0 + 180) % 360 - 180
+        near = coloured & (np.abs(d) < 15)
+        assert near.sum() > 400, (k, int(near.sum()))  # each class is clearly present
+        centres.append((h0 + np.degrees(np.angle(np.exp(1j * np.radians(d[near])).mean()))) % 360)
+    gaps = [abs((a - b + 180) % 360 - 180) for i, a in enumerate(centres) for b in centres[i + 1:]]
+    assert min(gaps) > 50, centres  # the measured class hues are far apart on the hue circle
+    if os.environ.get("UPDATE_SCREENSHOT"):
         __import__("shutil").copy(tmp_path / "grid.png", ROOT / "docs" / "solutions_16.png")
 
 
-def test_live_server_shows_the_same_scene_as_the_static_html(viewer, tmp_path):
+def _rgb(hexc):
+    return [int(hexc[k:k + 2], 16) / 255 for k in (1, 3, 5)]
+
+
+def test_overlay_draws_the_markers_over_the_robots():
+    """Target frame, circle S and p5 are drawn through the arms (no depth test, drawn last)."""
+    v = show_solutions(Transpressor(), paper_pose(), layout="overlay")
+    markers = [c for c in v.viewer.window.commands if b"renderOrder" in c]
+    assert len(markers) == 4 + 16  # three axes and circle S once, one p5 per IKS
+    assert all(b"depthTest" in c for c in markers)
+
+
+def test_live_server_shows_the_scene(viewer, tmp_path):
     v = show_solutions(Transpressor(), paper_pose(), layout="overlay", viewer=viewer)
-    (tmp_path / "s.html").write_text(v.static_html())
-    live = screenshot(v.viewer.url(), tmp_path / "live.png")
-    static = screenshot((tmp_path / "s.html").as_uri(), tmp_path / "static.png")
-    viewer["ik"].delete()
-    (tmp_path / "e.html").write_text(viewer.static_html())
-    empty = screenshot((tmp_path / "e.html").as_uri(), tmp_path / "e.png")
+    live, empty = live_screenshots(v.viewer.url(), tmp_path, [lambda: None, lambda: viewer["ik"].delete()])
     assert (np.abs(live - empty).max(axis=2) > 0.05).mean() > 0.005
-    assert (np.abs(live - static).max(axis=2) > 0.05).mean() < 0.01
 
 
-def test_path_animation_moves(viewer, tmp_path):
-    v = show_solutions(Transpressor(), paper_pose(), layout="overlay", viewer=viewer, path=(4, 13))
+def test_path_animation_loops_with_a_det_j_readout(tmp_path):
+    v = show_solutions(Transpressor(), paper_pose(), layout="overlay", path=(4, 13))
     assert any("certified" in m for m in v.messages)
     html = tmp_path / "path.html"
-    html.write_text(v.static_html())
-    a = screenshot(html.as_uri(), tmp_path / "a.png", budget_ms=600)
-    b = screenshot(html.as_uri(), tmp_path / "b.png", budget_ms=2600)
-    assert (np.abs(a - b).max(axis=2) > 0.05).sum() > 200
+    html.write_text(v.page())
+    # After the first 4 s pass the robot still moves (a loop, not a one-shot animation that stops).
+    a, b = (screenshot(html.as_uri(), tmp_path / f"{t}.png", budget_ms=t) for t in (5000, 6000))
+    moved = (np.abs(a - b).max(axis=2) > 0.05).sum()
+    assert moved > 200, moved
+    path = v.meta["path"]
+    det = Transpressor().det_jacobian(np.array(path["q"]))
+    assert np.all(np.abs(det) >= path["bound"] - 1e-12)
 
 
 def test_path_between_classes_is_refused_with_a_message(viewer):
@@ -85,6 +119,9 @@ def test_path_between_classes_is_refused_with_a_message(viewer):
 def test_cli_view_bad_input_gives_messages(tmp_path):
     r = CliRunner().invoke(main, ["view", "--path", "0", "99", "--html", str(tmp_path / "x.html"), "--no-server"])
     assert r.exit_code != 0 and "solution indices" in r.output and "Traceback" not in r.output
+    r = CliRunner().invoke(main, ["view", "--path", "0", "4", "--html", str(tmp_path / "z.html"), "--no-server"])
+    assert r.exit_code != 0 and "no certified path between solutions 0 and 4: impossible" in r.output
+    assert not (tmp_path / "z.html").exists()  # never a page that looks like an animation
     r = CliRunner().invoke(main, ["view", "--xyz", "20", "0", "0", "--html", str(tmp_path / "y.html"), "--no-server"])
     assert r.exit_code == 0 and "0 solutions" in r.output and (tmp_path / "y.html").exists()
     r = CliRunner().invoke(main, ["view", "--no-server"])

@@ -198,9 +198,12 @@
   }
   $("stop-path").addEventListener("click", stopPath);
 
+  // Every edit recomputes, once typing pauses (a burst of input events is one request).
+  var timer = null;
+  function soon() { clearTimeout(timer); timer = setTimeout(solve, 150); }
   for (var k in FIELDS) {
-    $(FIELDS[k]).addEventListener("change", solve);
-    $(FIELDS[k]).addEventListener("input", solve);
+    $(FIELDS[k]).addEventListener("change", soon);
+    $(FIELDS[k]).addEventListener("input", soon);
   }
   function reset() {
     return getJSON("/api/default").then(function (d) {
