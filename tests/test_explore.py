@@ -194,8 +194,9 @@ def test_listens_on_loopback_only(server):
 
 
 def test_screenshot_for_the_readme(page, tmp_path):
-    _rows(page).nth(4).click()  # one robot alone, its row highlighted
-    page.wait_for_timeout(800)
+    page.locator('#pairs td[data-status="certified"]').first.click()  # a certified path playing
+    page.wait_for_selector("#path-box:not([hidden])", timeout=20000)
+    page.wait_for_timeout(1500)
     page.screenshot(path=tmp_path / "explorer.png")
     if os.environ.get("UPDATE_SCREENSHOT"):
         shutil.copy(tmp_path / "explorer.png", ROOT / "docs" / "explorer.png")

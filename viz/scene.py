@@ -252,7 +252,7 @@ def _bounds(robot: Transpressor, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return pts.min(axis=1) - m, pts.max(axis=1) + m
 
 
-def grid_offsets(robot: Transpressor, q: np.ndarray, class_ids: np.ndarray, aspect: float = 4 / 3) -> np.ndarray:
+def grid_offsets(robot: Transpressor, q: np.ndarray, class_ids: np.ndarray, aspect: float = 1.6) -> np.ndarray:
     """One row per class (top to bottom in class order), members side by side along x, each
     robot centred in a cell of the largest robot's size; columns spread out to fill a frame of
     width/height ``aspect`` (the arms are tall and narrow: room for their labels)."""
