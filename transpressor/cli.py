@@ -263,7 +263,11 @@ def view(robot: Transpressor, poses: np.ndarray, layout: str, path_ij, html: Pat
 @click.option("--no-browser", is_flag=True, help="Do not open a browser; just print the URL.")
 @click.option("--host", default=None, help="Interface to listen on (default 127.0.0.1: this machine only).")
 def explore(port: int, no_browser: bool, host: str | None) -> None:
-    """Interactive explorer in the browser: pose and design inputs, all IKS live, certified paths."""
+    """Explore all IKS and certified paths live in the browser (a local server on 127.0.0.1).
+
+    Pose and design inputs, the solutions table, the aspect classes and the pair matrix
+    around meshcat's 3D view; see the README's Viewer section.
+    """
     import time
     import webbrowser
 

@@ -27,6 +27,7 @@ import asyncio
 import json
 import math
 import threading
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
@@ -73,9 +74,11 @@ def make_pose(args: dict) -> np.ndarray:
 def default_inputs() -> dict:
     """The paper's pose (Eq. 1 at ``p_Ez = sqrt(5)``) and design as input values."""
     T = paper_pose()
-    rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
-    r = Transpressor()
-    return {**dict(zip(POSE_FIELDS, [*T[:3, 3].tolist(), *rpy.tolist()])), **dict(zip(DESIGN_FIELDS, r.params))}
+    with warnings.catch_warnings():  # R = Ry(pi/2): pitch pi/2 is the gimbal lock, roll and yaw 0 represent it
+        warnings.simplefilter("ignore", UserWarning)
+        rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+    values = [*T[:3, 3], *rpy, *Transpressor().params]
+    return dict(zip(POSE_FIELDS + DESIGN_FIELDS, [float(v) + 0.0 for v in values]))  # + 0.0: no "-0" in the inputs
 
 
 @lru_cache(maxsize=8)

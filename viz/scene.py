@@ -162,8 +162,9 @@ def fit_camera(lo: np.ndarray, hi: np.ndarray, azimuth: float, elevation: float,
     centre = (lo + hi) / 2
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - centre
     th = np.tan(np.radians(fov) / 2)
-    dist = max(np.abs(corners @ up).max() / th, np.abs(corners @ right).max() / (th * aspect)) + np.abs(corners @ back).max()
-    return centre, 1.08 * dist * back
+    # Half the depth only: the box's near corners are mostly empty (as in viewer.js).
+    dist = max(1.08 * np.abs(corners @ up).max() / th, np.abs(corners @ right).max() / (th * aspect)) + 0.5 * np.abs(corners @ back).max()
+    return centre, 1.04 * dist * back
 
 
 def set_camera(vis: meshcat.Visualizer, centre: np.ndarray, offset: np.ndarray) -> None:
@@ -201,6 +202,23 @@ def add_robot(vis: meshcat.Visualizer, robot: Transpressor, node: str, q, rgb, a
     v.loadViewerModel(rootNodeName=node)
     v.display(np.asarray(q, dtype=float))
     return v
+
+
+def fixed_parts(robot: Transpressor) -> list[str]:
+    """Names of the visual geometry fixed to the base (the same for every IKS)."""
+    return [g.name for g in robot.model().visual.geometryObjects if g.parentJoint == 0]
+
+
+def add_fixed_parts(vis: meshcat.Visualizer, robot: Transpressor, node: str) -> None:
+    """The base's geometry alone, once, under ``node`` (the overlay's robots share it)."""
+    models = robot.model()
+    gm = models.visual.copy()
+    for name in [g.name for g in gm.geometryObjects if g.parentJoint != 0]:
+        gm.removeGeometryObject(name)
+    v = MeshcatVisualizer(models.model, None, gm)
+    v.initViewer(viewer=vis, loadModel=False)
+    v.loadViewerModel(rootNodeName=node)
+    v.display(np.zeros(models.model.nq))
 
 
 def geometry_transforms(v: MeshcatVisualizer, qs: np.ndarray) -> tuple[list[str], np.ndarray]:
@@ -310,6 +328,10 @@ def show_solutions(
     frames = robot.frames(res.q) if n else np.zeros((0, 7, 4, 4))
     if layout == "overlay" or n == 0:
         draw_target(vis["target"], robot, T, scale)
+    if layout == "overlay" and n:
+        # The base is the same for all: drawn once, opaque, instead of 16 coincident copies
+        # fighting in the depth buffer.
+        add_fixed_parts(vis, robot, "base")
     visualizers, nodes, sols = [], [], []
     lo_all, hi_all = _bounds(robot, res.q) if n else (np.full((1, 3), -scale / 2), np.full((1, 3), scale / 2))
     for i in range(n):
@@ -319,6 +341,9 @@ def show_solutions(
         node = f"{group}/sol_{i:02d}_{_slug(names[i])}"
         vis[node].set_transform(tf.translation_matrix(offsets[i]))
         visualizers.append(add_robot(vis, robot, f"{node}/robot", res.q[i], colours[i], alpha))
+        if layout == "overlay":
+            for name in fixed_parts(robot):
+                vis[f"{node}/robot/visuals/{name}"].set_property("visible", False)
         vis[f"{node}/p5"].set_object(OnTopMesh(mg.Sphere(0.028 * scale), _on_top_material(colours[i])))
         vis[f"{node}/p5"].set_transform(tf.translation_matrix(frames[i, 4, :3, 3]))
         if layout == "grid":

@@ -48,7 +48,8 @@ var TV = (function () {
       var dot = function (v) { return Math.abs(d[0] * v[0] + d[1] * v[1] + d[2] * v[2]); };
       du = Math.max(du, dot(up)); dr = Math.max(dr, dot(right)); db = Math.max(db, dot(back));
     }); }); });
-    var dist = 1.04 * (Math.max(du / th, dr / (th * aspect)) + db);
+    du *= 1.08;  // room for the labels above the top row and meshcat's controls bar
+    var dist = 1.04 * (Math.max(du / th, dr / (th * aspect)) + 0.5 * db);  // half the depth: the box's near corners are mostly empty
     // The camera's parent frame is three.js's y-up world, where (x, y, z) of the base frame is
     // (x, z, -y); the orbit controls look at their target in that frame.
     var yup = function (v) { return [v[0], v[2], -v[1]]; };
