@@ -246,3 +246,19 @@ def test_exposure_warning_only_off_loopback():
 def test_view_on_a_host_that_is_not_this_machine_is_a_clear_error():
     r = CliRunner().invoke(main, ["view", "--host", "192.0.2.1"])  # TEST-NET-1: never a local address
     assert r.exit_code != 0 and "192.0.2.1" in r.output and "Traceback" not in r.output
+
+
+def test_colours_one_hue_per_sign_pair_members_by_lightness():
+    import colorsys
+
+    from viz.scene import solution_colours
+
+    ids = np.array([0, 1, 2, 3, 0, 1, 2, 3, 0, 0, 4])  # 4: near-singular
+    hls = np.array([colorsys.rgb_to_hls(*c) for c in solution_colours(ids)])
+    for k in range(4):
+        members = hls[ids == k]
+        assert np.ptp(members[:, 0]) < 1e-9  # one hue per class
+        assert len(np.unique(np.round(members[:, 1], 6))) == len(members)  # told apart by lightness
+    hues = [hls[ids == k][0, 0] * 360 for k in range(4)]
+    assert min(abs((a - b + 180) % 360 - 180) for i, a in enumerate(hues) for b in hues[i + 1:]) > 60
+    assert hls[-1, 2] < 0.05  # the near-singular IKS is grey

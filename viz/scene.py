@@ -37,7 +37,8 @@ from transpressor.singularity import aspect_class, class_index
 
 from .record import recording_viewer, start_viewer  # noqa: F401  (start_viewer: the public entry point)
 
-# Paul Tol's "bright" blue, yellow, green, purple: classes (+,+), (+,-), (-,+), (-,-).
+# Paul Tol's "bright" blue, yellow, green, purple for the sign pairs (sign c3, sign B):
+SIGN_PAIRS = ((1, 1), (1, -1), (-1, 1), (-1, -1))
 CLASS_HEX = ("#4477AA", "#CCBB44", "#228833", "#AA3377")
 SINGULAR_HEX = "#999999"  # a near-singular IKS belongs to no class
 ON_TOP = 10  # renderOrder of the markers drawn over the robots (depthTest off)
@@ -54,7 +55,7 @@ def rgb_hex(rgb) -> str:
 
 
 def class_colour(k: int) -> tuple[float, float, float]:
-    """RGB of aspect class ``k`` (index of :func:`transpressor.singularity.class_index`)."""
+    """RGB of the sign pair ``SIGN_PAIRS[k]``; grey for ``k`` out of range (near-singular)."""
     return _hex_rgb(CLASS_HEX[k]) if 0 <= k < len(CLASS_HEX) else _hex_rgb(SINGULAR_HEX)
 
 
@@ -318,10 +319,13 @@ def show_solutions(
     messages = [f"{n} solutions" + (" (a continuous family: none drawn)" if res.infinite else "")]
     scale = robot.reach
     classes = aspect_class(robot, res.q) if n else np.zeros((0, 2), int)
-    idx, present = class_index(classes) if n else (np.zeros(0, int), [])
-    # A near-singular IKS (a sign 0) is in no class: it gets the grey and its own legend entry.
-    idx = np.array([k if 0 not in present[k] else len(CLASS_HEX) + k for k in idx], dtype=int)
-    colours = solution_colours(idx)
+    order, present = class_index(classes) if n else (np.zeros(0, int), [])
+    # Classes are numbered as in transpressor.cusp (those present, in the order of class_index);
+    # their colour belongs to the sign pair, so it means the same at every pose. A near-singular
+    # IKS (a sign 0) is in no class: grey, with its own legend entry.
+    hue = np.array([SIGN_PAIRS.index(present[k]) if present[k] in SIGN_PAIRS else len(CLASS_HEX) for k in order], dtype=int)
+    colours = solution_colours(hue)
+    idx = np.asarray(order, dtype=int)
     alpha = opacity if opacity is not None else (0.45 if layout == "overlay" else 1.0)
     names = list(res.names)
     offsets = grid_offsets(robot, res.q, idx) if (layout == "grid" and n) else np.zeros((n, 3))
@@ -336,7 +340,7 @@ def show_solutions(
     lo_all, hi_all = _bounds(robot, res.q) if n else (np.full((1, 3), -scale / 2), np.full((1, 3), scale / 2))
     for i in range(n):
         k = int(idx[i])
-        signs = present[k % len(CLASS_HEX)] if k >= len(CLASS_HEX) else present[k]
+        signs = present[order[i]]
         group = f"ik/class_{k}_{_slug(signs_text(signs))}"
         node = f"{group}/sol_{i:02d}_{_slug(names[i])}"
         vis[node].set_transform(tf.translation_matrix(offsets[i]))
@@ -373,9 +377,9 @@ def show_solutions(
     class_list = []
     for k in sorted(set(int(k) for k in idx)):
         members = [s["i"] for s in sols if s["class"] == k]
-        class_list.append({"k": k, "signs": sols[members[0]]["signs"], "colour": rgb_hex(class_colour(k)),
+        class_list.append({"k": k, "signs": sols[members[0]]["signs"], "colour": rgb_hex(class_colour(int(hue[members[0]]))),
                            "members": members, "node": sols[members[0]]["node"].rsplit("/", 1)[0],
-                           "singular": k >= len(CLASS_HEX)})
+                           "singular": bool(hue[members[0]] >= len(CLASS_HEX))})
     meta = {
         "title": f"Transpressor: {n} IKS of {describe_pose(T)}",
         "design": {"a2": robot.a2, "d4": robot.d4, "a5": robot.a5, "d1": robot.d1},
