@@ -48,11 +48,11 @@ def server():
 
 @pytest.fixture(scope="module")
 def browser():
-    chromium()  # skip (locally) or fail (CI) without Debian's chromium
+    exe = chromium()  # Debian's chromium: skip (locally) or fail (CI) without it; never a download
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=shutil.which("chromium") or "/usr/bin/chromium", args=FLAGS)
+        b = p.chromium.launch(executable_path=exe, args=FLAGS)
         yield b
         b.close()
 
