@@ -98,15 +98,13 @@ def _mesh_urdf(tmp_path) -> Path:
 
 
 def test_viewer_shows_the_users_mesh(tmp_path):
-    import meshcat
-
-    from transpressor.viz import show_solutions
+    from viz.scene import show_solutions
 
     r = Transpressor.from_urdf(_mesh_urdf(tmp_path), base=pose_from_xyz_rpy([0.3, 0, 0]))
     meshes = [g.meshPath for g in r.model().visual.geometryObjects if g.meshPath.endswith(".stl")]
     assert meshes and Path(meshes[0]).resolve() == (tmp_path / "my_robot" / "meshes" / "forearm.stl").resolve()
     T = pose_from_xyz_rpy([0.3, 0, 0]) @ paper_pose()
-    v = show_solutions(r, T, viewer=meshcat.Visualizer())
+    v = show_solutions(r, T)  # a recording viewer: no server
     assert len(v.visualizers) == 16
     # the drawn arms are the user's model: each visualizer holds the STL geometry
     assert all(any(g.meshPath.endswith("forearm.stl") for g in vz.visual_model.geometryObjects) for vz in v.visualizers)

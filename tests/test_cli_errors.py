@@ -228,16 +228,15 @@ def test_help_summaries_and_output_have_no_cut_sentences_or_latex_labels():
 
 
 def test_view_of_several_poses_says_which_it_shows(files, monkeypatch):
-    import transpressor.viz as viz
+    import viz.scene
 
     shown = []
 
     def fake_show(robot, T, layout="overlay", path=None, viewer=None):
         shown.append(T)
-        return SimpleNamespace(messages=[], nodes=[], static_html=lambda: "<html></html>", viewer=viewer)
+        return SimpleNamespace(messages=[], nodes=[], page=lambda: "<html></html>", viewer=viewer, meta={"path": None})
 
-    monkeypatch.setattr(viz, "show_solutions", fake_show)
-    monkeypatch.setattr(viz, "start_viewer", lambda host: None)
+    monkeypatch.setattr(viz.scene, "show_solutions", fake_show)
     html = files / "v.html"
     res = CliRunner().invoke(main, ["view", "--file", str(files / "three.npy"), "--index", "2", "--html", str(html), "--no-server"])
     assert res.exit_code == 0, res.output

@@ -240,9 +240,9 @@ def test_index_pair():
 
 
 def test_show_solutions_validates_before_starting_a_viewer(robot, monkeypatch):
-    import transpressor.viz as viz
+    import viz.scene as viz
 
-    monkeypatch.setattr(viz.meshcat, "Visualizer", lambda *a, **k: pytest.fail("a viewer was started"))
+    monkeypatch.setattr(viz, "recording_viewer", lambda *a, **k: pytest.fail("a viewer was started"))
     with pytest.raises(ValueError, match=r"path \(0, 99\) is out of range: solution indices are 0..15"):
         viz.show_solutions(robot, paper_pose(), path=(0, 99))
     with pytest.raises(ValueError, match="path must name two different solutions"):

@@ -171,12 +171,12 @@ def engine_options(f):
 def _serve_until_interrupted(url: str, host: str) -> None:
     """Keep this process (and its meshcat server) alive until Ctrl-C, SIGTERM or SIGHUP.
 
-    Call it inside :func:`~.viewer_server.ending_with_signals`, which turns SIGTERM/SIGHUP
+    Call it inside :func:`viz.server.ending_with_signals`, which turns SIGTERM/SIGHUP
     into ``SystemExit`` and stops the server on the way out.
     """
     import time
 
-    from .viewer_server import exposure_warning
+    from viz.server import exposure_warning
 
     warning = exposure_warning(host)
     if warning:
@@ -298,8 +298,9 @@ def view(
     robot: Transpressor, poses: np.ndarray, layout: str, path_ij, pose_index: int, html: Path | None, no_server: bool, host: str | None
 ) -> None:
     """Show every IKS of the pose in a browser (meshcat), optionally animate a change of solution."""
-    from .viewer_server import LOOPBACK, ending_with_signals
-    from .viz import show_solutions, start_viewer
+    from viz.record import start_viewer
+    from viz.scene import show_solutions
+    from viz.server import LOOPBACK, ending_with_signals
 
     if no_server and html is None:
         raise click.UsageError("--no-server needs --html FILE")
@@ -316,11 +317,11 @@ def view(
             index_pair(path_ij, robot.ik(T).count, "--path")
         except ValueError as exc:
             raise OneLineError(str(exc), exit_code=2) from exc
-    # The scene lives in a meshcat server even for --no-server (static_html asks it); it is
-    # stopped on every way out, and its URL is printed only when it stays up.
+    # A meshcat server only when it stays up (the page is written from the recorded scene);
+    # it is stopped on every way out, and its URL is printed only then.
     with ending_with_signals():
         try:
-            vis = start_viewer(host)
+            vis = None if no_server else start_viewer(host)
         except (RuntimeError, ValueError) as exc:
             raise click.ClickException(str(exc)) from exc
         try:
@@ -329,14 +330,55 @@ def view(
             raise click.ClickException(str(exc)) from exc
         for m in v.messages:
             click.echo(m)
+        if path_ij and v.meta["path"] is None:  # no certified path: say so, never a page that looks like one
+            raise click.ClickException(v.messages[-1])
         for node in v.nodes:
             click.echo(f"  {node}")
         if html is not None:
             html.parent.mkdir(parents=True, exist_ok=True)
-            html.write_text(v.static_html())
+            html.write_text(v.page())
             click.echo(f"offline viewer written to {html}")
         if not no_server:
             _serve_until_interrupted(v.viewer.url(), host)
+
+
+@main.command()
+@robot_options
+@cell_options
+@click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True, help="Port of the page (0: any free port).")
+@click.option("--no-browser", is_flag=True, help="Do not open a browser; just print the URL.")
+@click.option("--host", default=None, help="Interface to listen on (default 127.0.0.1: this machine only).")
+def explore(robot: Transpressor, port: int, no_browser: bool, host: str | None) -> None:
+    """Explore all IKS and certified paths live in the browser (a local server on 127.0.0.1).
+
+    The design options, --urdf, --tool and --base set the robot the page starts from (its
+    tool, base and limits are kept when the page changes the lengths). Pose and design inputs, the solutions table, the aspect classes and the pair matrix
+    around meshcat's 3D view; see the README's Viewer section.
+    """
+    import time
+    import webbrowser
+
+    from viz.explore import ExplorerServer
+    from viz.server import LOOPBACK, exposure_warning
+
+    host = host or LOOPBACK
+    try:
+        server = ExplorerServer(host, port, cell=None if robot == Transpressor() else robot)
+    except ValueError as exc:
+        raise click.ClickException(str(exc)) from exc
+    warning = exposure_warning(host)
+    if warning:
+        click.echo(warning.replace("the viewer", "the explorer"), err=True)
+    click.echo(f"explorer at {server.url}  (Ctrl-C to stop)", err=False)
+    if not no_browser:
+        webbrowser.open(server.url, new=2)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
 
 
 @main.command(short_help="Plot the count laws of a closed-form family (paper Sect. 3.3-3.4).")
@@ -599,18 +641,19 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
 
     click.echo("\nSect. 4, singularity-free changes of solution:")
     click.echo(format_report(cusp_report(robot, progress=True)))
-    from .viewer_server import LOOPBACK, ending_with_signals
-    from .viz import show_solutions, start_viewer
+    from viz.record import start_viewer
+    from viz.scene import show_solutions
+    from viz.server import LOOPBACK, ending_with_signals
 
     host = host or LOOPBACK
-    with ending_with_signals():  # the meshcat server ends with this command, however it ends
+    with ending_with_signals():  # the meshcat server (--serve) ends with this command, however it ends
         try:
-            vis = start_viewer(host)
+            vis = start_viewer(host) if serve else None
         except (RuntimeError, ValueError) as exc:
             raise click.ClickException(str(exc)) from exc
         v = show_solutions(robot, T, layout="grid", viewer=vis)
         html = out_dir / "viewer.html"
-        html.write_text(v.static_html())
+        html.write_text(v.page())
         click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
         if serve:
             _serve_until_interrupted(v.viewer.url(), host)
