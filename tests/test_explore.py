@@ -201,3 +201,23 @@ def test_screenshot_for_the_readme(page, tmp_path):
     if os.environ.get("UPDATE_SCREENSHOT"):
         shutil.copy(tmp_path / "explorer.png", ROOT / "docs" / "explorer.png")
     assert (tmp_path / "explorer.png").stat().st_size > 10000
+
+
+def test_explorer_api_keeps_the_command_lines_cell():
+    # the robot of `explore --tool ... --base ...`: the page starts at the TCP pose whose flange
+    # pose is the paper's, and solves it in world/TCP terms with the cell's tool and base
+    from transpressor import Transpressor
+    from transpressor.poses import pose_from_xyz_rpy
+    from viz.explore import default_inputs, make_robot, solve
+
+    cell = Transpressor(tool=pose_from_xyz_rpy([0, 0, 0.2], [0, 0, 0.4]), base=pose_from_xyz_rpy([0.5, -0.3, 0.1], [0, 0, 0.6]))
+    args = {k: str(v) for k, v in default_inputs(cell).items()}
+    assert make_robot(args, cell) == cell
+    out = solve(args, cell)
+    sols = out["meta"]["solutions"]
+    assert len(sols) == 16
+    T = cell.fk(np.array([s["q"] for s in sols]))
+    np.testing.assert_allclose(T, np.broadcast_to(T[0], T.shape), atol=1e-9)  # one TCP pose for all
+    args["a2"] = "3.2"  # the page changes a length: tool and base stay
+    changed = make_robot(args, cell)
+    assert changed.a2 == 3.2 and changed.tool is not None and changed.base is not None
