@@ -9,7 +9,7 @@ from families import vertical_poses, zaxis_poses
 from scipy.spatial.transform import Rotation
 
 from transpressor import Transpressor
-from transpressor.ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter, solve_arrays
+from transpressor.ik import CHUNK, IKBatch, IKResult, ik_batch, solve_arrays
 from transpressor.ik import batch as batch_module
 from transpressor.ik.analytic import FAMILY_TOL, family_codes, solve_analytic_pose
 from transpressor.ik.exact import solve_batch_exact

@@ -1,6 +1,6 @@
 """Sufficient conditions for the paper's linear path ``theta^0 -> theta^1`` (Sect. 4), corrected.
 
-Table 1 at the pose of Eq. (endeffectorpose) with height ``z``: ``theta^k`` has
+Table 1 at the pose of Eq. 1 (the paper's end-effector pose) with height ``z``: ``theta^k`` has
 ``theta2 = pi/2 - alpha^k``, ``theta3 = pi/2 - beta^k``, ``theta4 = 0`` and
 ``theta2 + theta3 = gamma^k`` with ``(alpha, beta, gamma)`` the angles opposite
 ``(d4, z +- a5, a2)`` in ``Delta(d4, z + a5, a2)`` (k = 0) and ``Delta(d4, z - a5, a2)`` (k = 1).

@@ -16,7 +16,7 @@ distance of ``p_E`` from the ``z1`` axis and ``h = p_Ez - d1``:
   ``|rho5 - a5| < rho_E < rho5 + a5``. The paper states ``|rho5 - rho_E| <= a5``; the
   second half, ``rho_E >= a5 - rho5``, matters when ``rho_E < a5``. Up to 8 more IKS.
 
-Poses on the ``z1`` axis (Sect. 3.4): Eq. (endeffectorpose) rotated about ``z1`` by
+Poses on the ``z1`` axis (Sect. 3.4): Eq. 1 (the paper's end-effector pose) rotated about ``z1`` by
 ``psi`` (``x_E = -z1``, ``z_E = (cos psi, sin psi, 0)``), ``h = p_Ez - d1``:
 
 - *left / right* (wrist extension along ``z1``, ``p5 = p_E + a5 z1`` not flipped,
@@ -68,7 +68,7 @@ def family_codes(Ts: np.ndarray, tol: float = FAMILY_TOL) -> np.ndarray:
     """Family of each (validated) pose of ``(N, 4, 4)`` as ``(N,)`` int8 codes into :data:`FAMILIES`.
 
     ``1`` (vertical): ``z_E = +-z1`` within ``tol``; ``2`` (z1 axis): ``p_E`` on the ``z1``
-    axis with ``x_E = -z1`` (Eq. (endeffectorpose) rotated about ``z1``); ``0``: neither.
+    axis with ``x_E = -z1`` (Eq. 1 (the paper's end-effector pose) rotated about ``z1``); ``0``: neither.
     One compiled loop, so that a single pose (:func:`family_of`) and a batch are classified
     by the same floating-point comparisons.
     """

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import dh
-from ..ik.polish import newton_polish, pose_residual
+from ..ik.polish import newton_polish
 from ..robot import Transpressor
 from ..singularity import aspect_class
 from ..urdf import JOINT_LIMIT
