@@ -103,12 +103,12 @@ def test_pairs_the_search_does_not_join_are_reported_as_not_found(monkeypatch, t
     import transpressor.cusp as cusp_mod
     from transpressor.paths import PathResult, find_path
 
-    def give_up_on_same_class(robot, qa, qb):
+    def give_up_on_same_class(robot, qa, qb, limits=None):
         sa, sb = np.sign(np.column_stack(robot.det_factors(np.stack([qa, qb]))))
         if np.array_equal(sa, sb) and sa[1] > 0:  # the same class, one with B > 0
             # a failed attempt: a linear path through a singularity, with its (uncertified) certificate
             return PathResult("not_found", "search gave up", certify_path(robot, np.stack([qa, qa + np.pi])))
-        return find_path(robot, qa, qb)
+        return find_path(robot, qa, qb, limits=limits)
 
     monkeypatch.setattr(cusp_mod, "find_path", give_up_on_same_class)
     rep = cusp_report(R, _generic_pose(8))

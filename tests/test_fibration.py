@@ -13,7 +13,7 @@ from transpressor.fibration import (
     rho_min_theta4_leg,
     via_c4_route,
 )
-from transpressor.paths import _certified_polyline, find_path
+from transpressor.paths import _certified_polyline, certify_path, find_path
 from transpressor.singularity import aspect_class
 
 # Designs of every kind the issue names (a5 < d4, a5 > d4, a5 = d4, a2 < d4, a2 > d4 + a5), and 5 random ones.
@@ -215,3 +215,18 @@ def test_singular_end_is_refused():
 def test_find_path_validates_its_input(q_from, q_to, name, shape):
     with pytest.raises(ValueError, match=f"{name}.*{shape}"):
         find_path(Transpressor(), q_from, q_to)
+
+
+def test_find_path_with_limits_prefers_a_construction_inside_them():
+    # the paper's pose: IKS 4 -> 5 is certified linearly only with theta5 the other way round,
+    # which leaves +-2 pi; with the limits the search goes on to a fibre path inside them
+    from transpressor.cusp import cusp_report
+    from transpressor.limits import path_within_limits
+
+    r = Transpressor()
+    Q = np.array([s["q"] for s in cusp_report(r)["solutions"]])
+    free = find_path(r, Q[4], Q[5])
+    assert free.status == "certified" and not path_within_limits(free.certificate.waypoints, r.joint_limits)
+    bound = find_path(r, Q[4], Q[5], limits=r.joint_limits)
+    assert bound.status == "certified" and path_within_limits(bound.certificate.waypoints, r.joint_limits)
+    assert certify_path(r, bound.certificate.waypoints).certified

@@ -116,7 +116,7 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
         else:
             kind = "cross_class"
             factors = [f for f, si, sj in zip(FACTORS, signs[i], signs[j]) if si != sj]
-        p = find_path(robot, q[i], q[j])
+        p = find_path(robot, q[i], q[j], limits=robot.joint_limits)
         cert = p.certificate
         ok = p.status == "certified" and cert is not None
         pairs.append(

@@ -155,8 +155,8 @@ def rho_min_theta3_leg(robot: Transpressor, theta3_from: float, theta3_to: float
     return float(np.hypot(X, Y).min())
 
 
-def via_c4_route(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: int) -> BaseRoute:
-    """A base route that provably avoids ``rho = 0`` (``docs/aspects.md``, "Planner").
+def via_c4_routes(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: int) -> list[BaseRoute]:
+    """Base routes that provably avoid ``rho = 0`` (``docs/aspects.md``, "Planner"), preferred first.
 
     Legs: ``theta3`` into the central band ``|c3| >= 1/2`` (exact minimum of ``rho`` at a leg
     end, :func:`rho_min_theta3_leg`); ``theta4`` to a multiple of ``pi`` (exact minimum,
@@ -164,8 +164,9 @@ def via_c4_route(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: i
     (:func:`rho_bound_c4_unit` with ``c3_min = 1/2``); ``theta4`` to its target; ``theta3`` to
     its target. A variant makes the half-turn of ``theta4`` that joins the two multiples of
     ``pi`` nearest the ends (when they differ modulo ``2 pi``) at ``theta5 = pi/2``, where
-    ``|Y| = d4 |c3| (d4 + a5)``. Each candidate's bound is the minimum over its legs; the one
-    with the largest bound is returned (the shortest one within a factor of 2 of it).
+    ``|Y| = d4 |c3| (d4 + a5)``. Each candidate's bound is the minimum over its legs; the
+    shortest within a factor of 2 of the largest bound comes first, then the others (a caller
+    with joint limits tries them in turn: they wind ``theta2`` differently).
     """
     off = q0[2] - _half_circle_rep(q0[2], sign_c3)
     t3a, t3b = _half_circle_rep(q0[2], sign_c3), _half_circle_rep(q1[2], sign_c3)
@@ -182,11 +183,14 @@ def via_c4_route(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: i
         return [(cb, t4b, t5), (t3b, t4b, t5)], legs
 
     cands = []
-    t5b = t5a + float(wrap(q1[4] - t5a))
-    for m in (np.pi * np.floor(t4a / np.pi), np.pi * np.floor(t4a / np.pi) + np.pi):
-        tail, legs = finish(m, t5b)
-        bound = min(*start, rho_min_theta4_leg(robot, ca, t5a, t4a, m), unit, *legs)
-        cands.append((bound, [(t3a, t4a, t5a), (ca, t4a, t5a), (ca, m, t5a), (cb, m, t5b), *tail]))
+    short = t5a + float(wrap(q1[4] - t5a))
+    # theta5 the short way, or the other way round: the two pass the rho = 0 lines on opposite
+    # sides, so theta2 (which tracks psi) winds differently, which joint limits may need
+    for t5b in (short, short - TWO_PI if short > t5a else short + TWO_PI):
+        for m in (np.pi * np.floor(t4a / np.pi), np.pi * np.floor(t4a / np.pi) + np.pi):
+            tail, legs = finish(m, t5b)
+            bound = min(*start, rho_min_theta4_leg(robot, ca, t5a, t4a, m), unit, *legs)
+            cands.append((bound, [(t3a, t4a, t5a), (ca, t4a, t5a), (ca, m, t5a), (cb, m, t5b), *tail]))
     # The half-turn of theta4 at theta5 = pi/2, where u = d4 + a5 is largest.
     m = np.pi * np.round(t4a / np.pi)
     t5s = np.pi / 2 + TWO_PI * np.round((t5a - np.pi / 2) / TWO_PI)
@@ -196,10 +200,20 @@ def via_c4_route(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: i
     bound = min(*start, rho_min_theta4_leg(robot, ca, t5a, t4a, m), unit, rho_min_theta4_leg(robot, cb, t5s, m, mb), unit, *legs)
     cands.append((bound, [(t3a, t4a, t5a), (ca, t4a, t5a), (ca, m, t5a), (cb, m, t5s), (cb, mb, t5s), (cb, mb, t5b), *tail]))
     best = max(c[0] for c in cands)
-    bound, corners = min((c for c in cands if c[0] >= best / 2), key=lambda c: _length(c[1]))
-    C = np.array(corners, dtype=float) + [off, 0.0, 0.0]
-    keep = np.concatenate([[True], np.any(np.abs(np.diff(C, axis=0)) > 0, axis=1)])  # drop empty legs
-    return BaseRoute("fibration-via-c4", C[keep], float(bound))
+    # preferred first: the shortest of those within a factor of 2 of the best bound, then the rest
+    good = sorted((c for c in cands if c[0] >= best / 2), key=lambda c: _length(c[1]))
+    rest = sorted((c for c in cands if c[0] < best / 2), key=lambda c: -c[0])
+    routes = []
+    for bound, corners in good + rest:
+        C = np.array(corners, dtype=float) + [off, 0.0, 0.0]
+        keep = np.concatenate([[True], np.any(np.abs(np.diff(C, axis=0)) > 0, axis=1)])  # drop empty legs
+        routes.append(BaseRoute("fibration-via-c4", C[keep], float(bound)))
+    return routes
+
+
+def via_c4_route(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, sign_c3: int) -> BaseRoute:
+    """The preferred route of :func:`via_c4_routes` (which see)."""
+    return via_c4_routes(robot, q0, q1, sign_c3)[0]
 
 
 def _length(corners) -> float:

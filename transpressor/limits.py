@@ -73,11 +73,14 @@ def find_path_within_limits(robot, q0, q1):
     from .robot import Transpressor
 
     q0 = as_joint_batch(q0, "q0")[0][0]
-    result = find_path(Transpressor(*robot.params), robot.to_dh(q0), robot.to_dh(q1))
+    sign = np.ones(6) if robot.joint_sign is None else np.asarray(robot.joint_sign, dtype=float)
+    offset = np.zeros(6) if robot.joint_offset is None else np.asarray(robot.joint_offset, dtype=float)
+    with np.errstate(invalid="ignore"):  # infinite bounds stay infinite
+        ends = np.asarray(robot.joint_limits, dtype=float) * sign[:, None] + offset[:, None]
+    dh_limits = np.sort(ends, axis=1)  # the box in DH angles (a flipped joint swaps its bounds)
+    result = find_path(Transpressor(*robot.params), robot.to_dh(q0), robot.to_dh(q1), limits=dh_limits)
     if result.status != "certified":
         return result, None, False
-    sign = 1.0 if robot.joint_sign is None else robot.joint_sign
-    offset = 0.0 if robot.joint_offset is None else robot.joint_offset
     W = (np.asarray(result.certificate.waypoints, dtype=float) - offset) * sign
     W += q0 - W[0]  # a whole number of turns per joint (or rounding): det J is 2 pi periodic
     return result, W, path_within_limits(W, robot.joint_limits)

@@ -8,12 +8,14 @@ this module searches for paths that it certifies.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_route
+from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_route, via_c4_routes
 from .certify import JOINT_MAP_REFUSAL, MIN_WIDTH, PathCertificate, _det_along, _monomials, certify_path, lipschitz_bound  # noqa: F401
+from .limits import as_limits, path_within_limits
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 from .validation import joint_vector
@@ -122,7 +124,7 @@ def _worth_certifying(robot: Transpressor, q0: np.ndarray, q1: np.ndarray) -> bo
     return bool(np.mean(np.abs(d) < 1e-4 * robot.a2 * det_scale(robot)) <= 0.02)
 
 
-def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
+def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     """A certified singularity-free path from ``q_from`` to (a ``2 pi`` lift of) ``q_to``.
 
     Tries, in order: the straight joint path over each of the 7 lifts of :func:`joint_lifts`
@@ -137,6 +139,10 @@ def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
     Parameters
     ----------
     q_from, q_to : ``(6,)`` joint vectors (DH, radians, any lift).
+    limits : optional ``(6, 2)`` joint limits: constructions whose certified path leaves them
+        are passed over for the next (every via-``c4`` route is then tried); if all leave them,
+        the first certified path is returned with ``reason`` saying so (check it with
+        :func:`transpressor.limits.path_within_limits`).
 
     Returns
     -------
@@ -154,14 +160,32 @@ def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
         return PathResult("impossible", "the factor B has opposite signs at the ends")
+    box = None if limits is None else as_limits(limits)
+    outside: PathResult | None = None  # the first certified path that leaves the limits
+
+    def accept(result: PathResult) -> bool:
+        nonlocal outside
+        if box is None or path_within_limits(result.certificate.waypoints, box):
+            return True
+        outside = outside or result
+        return False
+
     for k, lift in enumerate(joint_lifts(q0, q1)):
         if not _worth_certifying(robot, q0, lift):
             continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
             which = "shortest lift" if k == 0 else f"theta{k} the other way round"
-            return PathResult("certified", f"linear path ({which})", cert, "linear")
-    for route in (straight_route(robot, q0, q1, c0[0]), via_c4_route(robot, q0, q1, c0[0])):
+            result = PathResult("certified", f"linear path ({which})", cert, "linear")
+            if accept(result):
+                return result
+    routes = [straight_route(robot, q0, q1, c0[0])]
+    routes += via_c4_routes(robot, q0, q1, c0[0]) if box is not None else [via_c4_route(robot, q0, q1, c0[0])]
+    # A fibre path with a small margin (it passes near rho = 0) is kept only if no other route
+    # certifies a larger one: a path to execute should stay clear of the singular set.
+    clear = 0.01 * robot.a2 * det_scale(robot)
+    found: list[PathResult] = []
+    for route in routes:
         curve = fibre_curve(robot, q0, q1, route, c0[1])
         cert = None if curve is None else _certified_polyline(robot, curve)
         if cert is not None:
@@ -170,5 +194,24 @@ def find_path(robot: Transpressor, q_from, q_to) -> PathResult:
                 f"fibre coordinates over a {len(route.corners) - 1}-leg base path, "
                 f"{len(cert.waypoints) - 1} segments; rho {bound}, sampled min {curve.rho_min_sampled:.3g}"
             )
-            return PathResult("certified", reason, cert, route.method)
+            result = PathResult("certified", reason, cert, route.method)
+            if accept(result):
+                if cert.lower_bound >= clear:
+                    return result
+                found.append(result)
+    if box is None:  # nothing clear yet: the other via-c4 routes (with limits they were all tried)
+        for route in via_c4_routes(robot, q0, q1, c0[0])[1:]:
+            curve = fibre_curve(robot, q0, q1, route, c0[1])
+            cert = None if curve is None else _certified_polyline(robot, curve)
+            if cert is not None:
+                result = PathResult("certified", f"fibre coordinates over a {len(route.corners) - 1}-leg base path "
+                                    f"(another via-c4 route), {len(cert.waypoints) - 1} segments; rho proven >= {route.rho_bound:.3g}",
+                                    cert, route.method)
+                if cert.lower_bound >= clear:
+                    return result
+                found.append(result)
+    if found:
+        return max(found, key=lambda r: r.certificate.lower_bound)
+    if outside is not None:
+        return dataclasses.replace(outside, reason=outside.reason + "; it leaves the joint limits (no construction stayed inside)")
     return PathResult("not_found", "no construction was certified (not expected within a class: please report)")

@@ -196,7 +196,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
                 cert = certify_path(robot, np.stack([q_from, w, lift]))
                 if cert.certified:
                     return PathResult("certified", f"midpoint moved by {amount:+g} rad in joint {jnt + 1}", cert), shift
-    res = find_path(robot, q_from, q_to)
+    res = find_path(robot, q_from, q_to, limits=lim)  # constructions inside the limits first
     if res.status != "certified":
         return None, f"find_path: {res.status} ({res.reason})"
     W = res.certificate.waypoints
