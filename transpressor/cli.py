@@ -744,7 +744,12 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
     "--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES),
     help="Plot (.png, .svg or .pdf) of the branches with the plan drawn over them.",
 )
-def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool, output: Path | None, plot: Path | None) -> None:
+@click.option(
+    "--html", "html", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file((".html", ".htm")),
+    help="Write a self-contained offline page that plays the plan (only for a feasible plan).",
+)
+def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool, output: Path | None, plot: Path | None,
+         html: Path | None) -> None:
     """A joint trajectory along a tool path, changing solution without a singularity where needed."""
     from .motion import plan as plan_path
     from .motion.plot import plot_tracking
@@ -765,6 +770,15 @@ def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool,
     if plot is not None:
         plot_tracking(P.tracking, plot, plan=P)
         click.echo(f"wrote {plot}", err=True)
+    if html is not None:
+        if P.feasible:
+            from viz.scene import show_plan
+
+            html.parent.mkdir(parents=True, exist_ok=True)
+            html.write_text(show_plan(robot, P).page())
+            click.echo(f"offline plan viewer written to {html}", err=True)
+        else:  # a page of a partial plan would look like success
+            click.echo(f"no page written: the plan is infeasible ({P.reason})", err=True)
     if not P.feasible:
         raise SystemExit(1)
 

@@ -462,3 +462,89 @@ def animate_path(robot: Transpressor, view: SolutionView, i: int, j: int, frames
         f"animating solution {i} -> {j}: certified singularity-free, |det J| >= {data['bound']:.3g} ({result.reason})"
     )
     return True
+
+
+def _segment_label(seg) -> str:
+    """One line per plan segment, as the page lists it (certified or sampled said in words)."""
+    if seg.kind == "follow":
+        how = "every step certified" if seg.certified else f"steps certified: {100 * float(seg.certificate):.0f}%, the rest sampled"
+        return f"follow branch {seg.branch} on s in [{seg.s[0]:.3f}, {seg.s[-1]:.3f}] ({how})"
+    a, b = seg.branch
+    return (f"reconfigure at s = {seg.s[0]:.3f}: branch {a} -> {b}, certified change of solution, "
+            f"|det J| >= {seg.certificate.lower_bound:.3g} (the tool leaves the path)")
+
+
+def plan_scene(robot: Transpressor, vis: meshcat.Visualizer, plan, frames: int = 160) -> dict:
+    """A feasible :class:`transpressor.motion.Plan` under ``path/``, played like a certified path:
+    start and end ghosts, the moving robot, the tool's trace as a tube, ``det J`` per frame.
+
+    The frames are equally spaced in joint-space arc length along ``plan.trajectory`` (constant
+    joint speed), so ``t`` in ``[0, 1]`` is the share of the plan's joint distance travelled;
+    each segment covers ``[t0, t1]`` of it. Returns the page's path record (as
+    :func:`path_scene`'s, ``bound`` ``None``) with ``"segments"`` (``kind``, ``t0``, ``t1``,
+    ``certified``, ``bound`` for a reconfiguration, ``label``) and ``"s"`` (the path parameter
+    per frame, ``None`` inside a reconfiguration, where the tool is off the path).
+    Raises ``ValueError`` for an infeasible plan (nothing is drawn).
+    """
+    if not plan.feasible:
+        raise ValueError(f"the plan is infeasible: {plan.reason}")
+    if frames < 2:
+        raise ValueError(f"frames must be at least 2, got {frames}")
+    W, S = plan.trajectory, plan.trajectory_s
+    arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))]
+    u = arc / arc[-1] if arc[-1] > 0 else np.linspace(0, 1, len(W))
+    t = np.linspace(0, 1, frames)
+    qs = np.stack([np.interp(t, u, W[:, c]) for c in range(6)], axis=1)
+    s_t = np.interp(t, u, np.nan_to_num(S, nan=-1.0))
+    # inside a reconfiguration (s = nan between its end rows) the tool is off the path
+    k = np.clip(np.searchsorted(u, t, side="right") - 1, 0, len(W) - 2)
+    off_path = np.isnan(S[k]) | np.isnan(S[k + 1]) | (s_t < 0)
+    segments, row = [], 0
+    for seg in plan.segments:
+        end = row + len(seg.q) - 1
+        rec = {"kind": seg.kind, "t0": float(u[row]), "t1": float(u[end]), "certified": bool(seg.certified),
+               "branch": list(seg.branch) if isinstance(seg.branch, tuple) else int(seg.branch),
+               "label": _segment_label(seg)}
+        if seg.kind == "reconfigure":
+            rec["bound"] = float(seg.certificate.lower_bound)
+            off_path |= (t > u[row]) & (t < u[end])
+        segments.append(rec)
+        row = end
+    colour = _hex_rgb(CLASS_HEX[0])
+    add_robot(vis, robot, "path/start", qs[0], colour, 0.22)
+    add_robot(vis, robot, "path/end", qs[-1], _hex_rgb(CLASS_HEX[2]), 0.22)
+    moving = add_robot(vis, robot, "path/moving", qs[0], colour, 1.0)
+    trace = robot.fk(qs)[:, :3, 3]
+    vis["path/trace"].set_object(mg.Mesh(tube(trace, 0.012 * robot.reach), mg.MeshLambertMaterial(color=0x222222)))
+    nodes, placements = geometry_transforms(moving, qs)
+    lo, hi = _bounds(robot, qs[:: max(1, frames // 16)])
+    az, el = VIEWS["overlay"]
+    return {
+        "kind": "plan", "nodes": nodes, "frames": np.round(placements, 6).tolist(), "t": t.tolist(),
+        "det_j": [float(v) for v in robot.det_jacobian(qs)], "q": qs.tolist(), "bound": None,
+        "s": [None if o else float(v) for o, v in zip(off_path, s_t)], "segments": segments,
+        "reason": plan.reason, "certified": bool(plan.certified),
+        "camera": {"lo": lo.min(axis=0).tolist(), "hi": hi.max(axis=0).tolist(), "azimuth": az, "elevation": el, "fov": FOV},
+    }
+
+
+def show_plan(robot: Transpressor, plan, frames: int = 160, viewer: meshcat.Visualizer | None = None) -> SolutionView:
+    """A page-ready view of a feasible plan (:func:`plan_scene`): its ``page()`` loops the plan
+    with the det J plot, the segments on the time axis and their list. ``ValueError`` if infeasible."""
+    vis = viewer if viewer is not None else recording_viewer()
+    vis.delete()
+    data = plan_scene(robot, vis, plan, frames)
+    vis["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+    vis["/Background"].set_property("bottom_color", [0.86, 0.88, 0.91])
+    path = plan.tracking.path
+    ends = [describe_pose(T) for T in path.poses(np.array([0.0, 1.0]))]
+    n_re = sum(seg["kind"] == "reconfigure" for seg in data["segments"])
+    meta = {
+        "title": f"Transpressor: plan along a tool path, {len(plan.segments)} segments, {n_re} change(s) of solution",
+        "design": {"a2": robot.a2, "d4": robot.d4, "a5": robot.a5, "d1": robot.d1},
+        "pose": f"{ends[0]} -> {ends[1]}", "count": len(plan.segments), "infinite": False, "method": "plan",
+        "layout": "plan", "solutions": [], "classes": [], "camera": data["camera"], "path": data,
+    }
+    messages = ["plan", f"{plan.reason}; cost {plan.cost:.4f} rad; "
+                + ("every step certified" if plan.certified else "some steps sampled, not certified")]
+    return SolutionView(vis, [], np.asarray(data["q"]), [], [], [], np.zeros((0, 3)), meta, robot, messages)

@@ -150,9 +150,49 @@ var TV = (function () {
     });
     viewer.set_dirty();
     this.frame = k;
-    if (this.readout) this.readout.textContent = "t = " + p.t[k].toFixed(2) + "   det J = " + p.det_j[k].toFixed(4) + "   (certified |det J| \u2265 " + p.bound.toPrecision(3) + ")";
+    if (this.readout) this.readout.textContent = readout(p, k);
+    if (p.segments && this.onSegment) {
+      var j = segmentAt(p, p.t[k]);
+      if (j !== this.segment) { this.segment = j; this.onSegment(j, p.segments[j]); }
+    }
     if (this.canvas) plotDet(this.canvas, p, k);
   };
+
+  // A plan's segment at time t (the last one starting at or before t).
+  function segmentAt(p, t) {
+    var j = 0;
+    p.segments.forEach(function (sg, i) { if (sg.t0 <= t) j = i; });
+    return j;
+  }
+
+  function readout(p, k) {
+    var text = "t = " + p.t[k].toFixed(2) + "   det J = " + p.det_j[k].toFixed(4);
+    if (!p.segments) return text + "   (certified |det J| \u2265 " + p.bound.toPrecision(3) + ")";
+    var j = segmentAt(p, p.t[k]), sg = p.segments[j];
+    return text + "   segment " + (j + 1) + "/" + p.segments.length + ": " + sg.kind +
+      (p.s[k] === null ? " (tool off the path)" : "   s = " + p.s[k].toFixed(3));
+  }
+
+  // Plays a plan's segments: the title says what the current one is, the list marks it.
+  function segmentTitle(sg) {
+    return sg.kind === "reconfigure"
+      ? "reconfigure: certified change of solution, |det J| \u2265 " + sg.bound.toPrecision(3) + " (branch " + sg.branch[0] + " \u2192 " + sg.branch[1] + ")"
+      : "follow branch " + sg.branch + " along the tool path (" + (sg.certified ? "every step certified" : "steps partly sampled, not all certified") + ")";
+  }
+
+  function segmentList(ol, p) {
+    ol.innerHTML = "";
+    p.segments.forEach(function (sg, i) {
+      var li = document.createElement("li");
+      li.className = "segment " + sg.kind;
+      li.dataset.kind = sg.kind;
+      li.textContent = sg.label;
+      ol.appendChild(li);
+    });
+    return function (j) {
+      Array.prototype.forEach.call(ol.children, function (li, i) { li.classList.toggle("current", i === j); });
+    };
+  }
 
   function plotDet(canvas, p, k) {
     var g = canvas.getContext("2d"), W = canvas.width, H = canvas.height, m = 24;
@@ -160,8 +200,23 @@ var TV = (function () {
     var pad = 0.08 * (hi - lo || 1); lo -= pad; hi += pad;
     var X = function (t) { return m + t * (W - m - 6); }, Y = function (v) { return 6 + (hi - v) / (hi - lo) * (H - m - 6); };
     g.clearRect(0, 0, W, H);
-    g.fillStyle = "rgba(200,60,60,0.15)";  // |det J| < bound: the band the certificate excludes
-    g.fillRect(X(0), Y(p.bound), X(1) - X(0), Y(-p.bound) - Y(p.bound));
+    if (p.segments) {
+      // a reconfiguration: a shaded band over its time, its own |det J| bound inside it;
+      // a tick at every segment boundary
+      p.segments.forEach(function (sg) {
+        if (sg.kind === "reconfigure") {
+          g.fillStyle = "rgba(0,114,178,0.13)";
+          g.fillRect(X(sg.t0), 4, X(sg.t1) - X(sg.t0), H - m - 2);
+          g.fillStyle = "rgba(200,60,60,0.18)";
+          g.fillRect(X(sg.t0), Y(sg.bound), X(sg.t1) - X(sg.t0), Y(-sg.bound) - Y(sg.bound));
+        }
+        g.strokeStyle = "#0072b2"; g.lineWidth = 1;
+        g.beginPath(); g.moveTo(X(sg.t0), 4); g.lineTo(X(sg.t0), H - m + 2); g.stroke();
+      });
+    } else {
+      g.fillStyle = "rgba(200,60,60,0.15)";  // |det J| < bound: the band the certificate excludes
+      g.fillRect(X(0), Y(p.bound), X(1) - X(0), Y(-p.bound) - Y(p.bound));
+    }
     g.strokeStyle = "#888"; g.lineWidth = 1;
     g.beginPath(); g.moveTo(X(0), Y(0)); g.lineTo(X(1), Y(0)); g.stroke();
     g.strokeStyle = "#222"; g.lineWidth = 2; g.beginPath();
@@ -173,9 +228,23 @@ var TV = (function () {
     g.fillText("det J(t)", m, H - 6); g.fillText("0", 4, Y(0) + 4); g.fillText("t = 1", W - 34, H - 6);
   }
 
+  // Loops a plan (viz.scene.plan_scene's record); returns the Player.
+  function playPlan(viewer, path, title, ol, canvas, readoutDiv) {
+    var mark = segmentList(ol, path), player = new Player(viewer, path, canvas, readoutDiv, 6000);
+    ol.hidden = false;
+    player.onSegment = function (j, sg) { title.textContent = segmentTitle(sg); title.dataset.kind = sg.kind; mark(j); };
+    player.start();
+    return player;
+  }
+
   function header(meta) {
     document.getElementById("title").textContent = meta.title;
     var d = meta.design;
+    if (meta.layout === "plan") {
+      document.getElementById("info").textContent = "design a2 = " + d.a2 + ", d4 = " + d.d4 + ", a5 = " + d.a5 + ", d1 = " + d.d1 +
+        "  \u00b7  tool path: " + meta.pose + "  \u00b7  " + meta.count + " segments (looping; ghosts at start and end)";
+      return;
+    }
     document.getElementById("info").textContent =
       "design a2 = " + d.a2 + ", d4 = " + d.d4 + ", a5 = " + d.a5 + ", d1 = " + d.d1 +
       "  \u00b7  pose: " + meta.pose + "  \u00b7  " + meta.count + " IKS (" + meta.method + " solver)" +
@@ -195,7 +264,14 @@ var TV = (function () {
     labels.set(solutionLabels(meta));
     legend(viewer, document.getElementById("legend"), meta);
     document.getElementById("messages").textContent = (data.messages || []).slice(1).join("\n");  // [0] is the count
-    if (meta.path) {
+    if (meta.path && meta.path.segments) {
+      document.getElementById("path-box").hidden = false;
+      playPlan(viewer, meta.path, document.getElementById("path-title"), document.getElementById("plan-segments"),
+               document.getElementById("detj-plot"), document.getElementById("detj-readout"));
+      fitCamera(viewer, meta.path.camera);
+      labels.set([]);
+      document.getElementById("legend-box").hidden = true;
+    } else if (meta.path) {
       var box = document.getElementById("path-box");
       box.hidden = false;
       document.getElementById("path-title").textContent = "IKS " + meta.path.i + " \u2192 " + meta.path.j + ": " + meta.path.reason + " (looping; ghosts at both ends)";
@@ -208,6 +284,6 @@ var TV = (function () {
   }
 
   return { createViewer: createViewer, load: load, setVisible: setVisible, shown: shown, fitCamera: fitCamera,
-           Labels: Labels, legend: legend, Player: Player, header: header, signs: signs,
+           Labels: Labels, legend: legend, Player: Player, playPlan: playPlan, header: header, signs: signs,
            solutionLabels: solutionLabels, staticPage: staticPage };
 })();

@@ -1,0 +1,106 @@
+"""The viewer plays a motion plan: the offline page of `transpressor plan --html` (headless chromium)."""
+
+import json
+import re
+
+import numpy as np
+import pytest
+from browser import chromium
+from click.testing import CliRunner
+
+from transpressor import Transpressor
+from transpressor.cli import main
+from transpressor.motion import LinearMove, plan
+from transpressor.poses import pose_from_xyz_rpy
+from viz.record import recording_viewer
+from viz.scene import plan_scene
+
+# The README's plan case ("Motion along tool paths"): branch 2 ends at a fold, one change of solution.
+START = (-0.396, 0.9299, -1.4873, -0.5225, 1.057, 2.3387)
+END = (-0.3085, 0.7503, -1.2135, 0.2599, 0.9529, 3.1287)
+Q0 = (-0.9313, -2.6228, 1.1781, -2.2809, -2.2466, 0.7072)
+OPTIONS = {"samples": 21, "certify": False}  # cheap: sampled steps, the reconfiguration still certified
+ROBOT = Transpressor()
+
+
+def _args(start=START, end=END):
+    return ["plan", "--start", *map(str, start), "--end", *map(str, end), "--samples", "21", "--no-certify"]
+
+
+@pytest.fixture(scope="module")
+def readme_plan():
+    path = LinearMove(pose_from_xyz_rpy(START[:3], START[3:]), pose_from_xyz_rpy(END[:3], END[3:]))
+    return path, plan(ROBOT, path, start=np.array(Q0), start_tol=1e-3, **OPTIONS)
+
+
+def test_plan_scene_follows_the_tool_path_and_marks_the_segments(readme_plan):
+    path, P = readme_plan
+    assert P.feasible and [s.kind for s in P.segments] == ["follow", "reconfigure", "follow"]
+    data = plan_scene(ROBOT, recording_viewer(), P, frames=200)
+    q = np.array(data["q"])
+    np.testing.assert_allclose(data["det_j"], ROBOT.det_jacobian(q), atol=1e-12)
+    np.testing.assert_allclose(q[0], P.trajectory[0], atol=1e-12)
+    np.testing.assert_allclose(q[-1], P.trajectory[-1], atol=1e-12)
+    # frames on the path (s given) put the tool on the path's pose at that s (interpolated, so to ~1e-3)
+    on = [k for k, s in enumerate(data["s"]) if s is not None]
+    assert len(on) > 20
+    X = path.poses(np.array([data["s"][k] for k in on]))
+    assert np.abs(ROBOT.fk(q[on])[:, :3, 3] - X[:, :3, 3]).max() < 5e-3
+    # the segments tile [0, 1] in order; the reconfiguration keeps its certified bound inside its band
+    segs = data["segments"]
+    assert len(segs) == len(P.segments) and segs[0]["t0"] == 0 and segs[-1]["t1"] == pytest.approx(1)
+    assert all(a["t1"] == b["t0"] for a, b in zip(segs, segs[1:]))
+    re_ = segs[1]
+    inside = [k for k, t in enumerate(data["t"]) if re_["t0"] < t < re_["t1"]]
+    assert inside and all(data["s"][k] is None for k in inside)
+    assert np.abs(np.array(data["det_j"])[inside]).min() >= re_["bound"] * (1 - 1e-9)
+    assert re_["bound"] == pytest.approx(P.segments[1].certificate.lower_bound)
+
+
+def test_infeasible_plan_writes_no_scene(readme_plan):
+    path, _ = readme_plan
+    bad = plan(ROBOT, LinearMove(pose_from_xyz_rpy([9, 9, 9], [0, 0, 0]), pose_from_xyz_rpy([9, 9, 9.1], [0, 0, 0])), **OPTIONS)
+    assert not bad.feasible
+    with pytest.raises(ValueError, match="infeasible"):
+        plan_scene(ROBOT, recording_viewer(), bad)
+
+
+def test_cli_plan_html_plays_the_plan_in_chromium(tmp_path, readme_plan):
+    from playwright.sync_api import sync_playwright
+
+    _, P = readme_plan
+    out = tmp_path / "plan.html"
+    r = CliRunner().invoke(main, [*_args(), "--from", *map(str, Q0), "--html", str(out)])
+    assert r.exit_code == 0, r.output
+    errors = []
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
+        page = b.new_page(viewport={"width": 900, "height": 650})
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.route("**/*", lambda route: route.abort() if not route.request.url.startswith("file:") else route.continue_())
+        page.goto(out.as_uri())
+        page.wait_for_selector("#plan-segments li", timeout=20000)
+        items = page.locator("#plan-segments li")
+        assert items.count() == len(P.segments)
+        assert [items.nth(k).get_attribute("data-kind") for k in range(items.count())] == [s.kind for s in P.segments]
+        # the reconfiguration is announced as such while it plays
+        page.wait_for_function("document.getElementById('path-title').dataset.kind === 'reconfigure'", timeout=15000)
+        assert "reconfigure: certified change of solution" in page.inner_text("#path-title")
+        assert "|det J| \u2265" in page.inner_text("#path-title")
+        r1 = page.inner_text("#detj-readout")
+        shot1 = page.screenshot()
+        page.wait_for_timeout(1500)
+        r2 = page.inner_text("#detj-readout")
+        shot2 = page.screenshot()
+        b.close()
+    assert not errors, errors
+    assert r1 != r2 and "det J = " in r1 and "segment " in r1
+    assert shot1 != shot2
+
+
+def test_cli_plan_html_refuses_an_infeasible_plan(tmp_path):
+    out = tmp_path / "bad.html"
+    r = CliRunner().invoke(main, [*_args((9, 9, 9, 0, 0, 0), (9, 9, 9.1, 0, 0, 0)), "--html", str(out)])
+    assert r.exit_code != 0
+    assert "INFEASIBLE" in r.output and "no page written" in r.output
+    assert not out.exists()
