@@ -104,3 +104,52 @@ def test_cli_plan_html_refuses_an_infeasible_plan(tmp_path):
     assert r.exit_code != 0
     assert "INFEASIBLE" in r.output and "no page written" in r.output
     assert not out.exists()
+
+
+# ----------------------------------------------------------------- the explorer's tool path box
+from test_explore import _reset, browser, page, server  # noqa: E402,F401  (the explorer's fixtures)
+
+
+def _fill(pg, prefix, values):
+    for name, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), values):
+        pg.fill(f"#{prefix}-{name}", str(v))
+
+
+def test_explorer_plans_from_the_selected_row_and_plays_the_plan(page, server, readme_plan):
+    from viz.explore import PLAN_SAMPLES
+
+    path, _ = readme_plan
+    _fill(page, "pose", START)
+    done = "&".join(f"{k}={v}" for k, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), START))
+    # the last solve is the one of the whole start pose (each filled field asks for one)
+    page.wait_for_function(f"explorer.query && explorer.query.indexOf({done!r}) === 0 && "
+                           "document.querySelectorAll('#solutions tr[data-ik]').length == 8", timeout=30000)
+    qs = np.array(page.evaluate("explorer.meta.solutions.map(function (s) { return s.q; })"))
+    i = int(np.argmin(np.abs(np.angle(np.exp(1j * (qs - np.array(Q0))))).max(axis=1)))
+    page.click(f'#solutions tr[data-ik="{i}"]')
+    assert page.inner_text("#plan-start") == f"from IKS {i}"
+    _fill(page, "end", END)
+    page.click("#plan")
+    page.wait_for_function("document.querySelectorAll('#plan-segments li').length > 0", timeout=60000)
+    expected = plan(ROBOT, path, start=qs[i], samples=PLAN_SAMPLES, certify=False)  # independent run, same options
+    kinds = page.evaluate("Array.prototype.map.call(document.querySelectorAll('#plan-segments li'), function (li) { return li.dataset.kind; })")
+    assert kinds == [s.kind for s in expected.segments] and "reconfigure" in kinds
+    assert "sampled" in page.inner_text("#plan-info")
+    assert page.is_visible("#plan-segments") and page.is_visible("#detj-plot")
+    r1, shot1 = page.inner_text("#detj-readout"), page.screenshot()
+    page.wait_for_timeout(1200)
+    r2, shot2 = page.inner_text("#detj-readout"), page.screenshot()
+    assert r1 != r2 and shot1 != shot2
+    assert not page.errors, page.errors
+    # bad input and an unreachable end: a message, the server still answers
+    page.fill("#end-x", "")
+    page.click("#plan")
+    page.wait_for_function("document.getElementById('plan-info').textContent.indexOf('end_x is missing') >= 0", timeout=30000)
+    _fill(page, "end", (9, 9, 9, 0, 0, 0))
+    page.click("#plan")
+    page.wait_for_function("document.getElementById('plan-info').textContent.indexOf('no plan:') === 0", timeout=60000)
+    assert page.is_visible("#plan-info.bad")
+    assert server[0].poll() is None
+    assert [e for e in page.errors if "status of 400" not in e] == []  # the 400 above is logged by Chromium, on purpose
+    page.errors.clear()
+    _reset(page)

@@ -15,6 +15,12 @@ API (``GET``, query parameters; errors are ``{"error": message}`` with status 40
   pair, ``{"status", "reason", "bound"}``, and with ``full=1`` and a certified path the
   playback (``"path"``: joint trajectory ``q``, ``det_j(t)``, the moving robot's placements)
   and its scene ``"commands"``.
+- ``/api/plan?...&end_x&end_y&end_z&end_roll&end_pitch&end_yaw&start[&certify=1]``: the
+  :func:`transpressor.motion.plan` of the linear move from the pose to the end pose, from IKS
+  ``start`` (an index into ``/api/solve``'s solutions) or ``start=any``; tracking with
+  ``PLAN_SAMPLES`` samples, the steps certified only with ``certify=1`` (else sampled; a
+  reconfiguration is always certified). ``{"feasible", "reason", "summary", "certified"}`` and,
+  when feasible, the playback (``"path"``, :func:`viz.scene.plan_scene`) and its ``"commands"``.
 - ``/api/default``: the paper's pose and design as input values.
 
 All computing runs on one worker thread, so the server answers while a path is searched and
@@ -42,11 +48,13 @@ from transpressor.robot import Transpressor
 
 from .page import STATIC, encode_commands, meshcat_js_path
 from .record import commands_of, recording_viewer
-from .scene import path_scene, show_solutions
+from .scene import path_scene, plan_scene, show_solutions
 from .server import LOOPBACK, check_bindable
 
 POSE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw")
 DESIGN_FIELDS = ("a2", "d4", "a5", "d1")
+END_FIELDS = tuple("end_" + k for k in POSE_FIELDS)
+PLAN_SAMPLES = 41  # initial samples of s (refined adaptively): modest, the page waits for it
 
 
 def _number(args: dict, name: str) -> float:
@@ -157,6 +165,36 @@ def path(args: dict, cell: Transpressor | None = None) -> dict:
     return out
 
 
+def plan_request(args: dict, cell: Transpressor | None = None) -> dict:
+    """``/api/plan``: the plan of the linear move from the pose to the end pose, and its playback."""
+    from transpressor.motion import LinearMove, plan
+
+    robot, T0 = make_robot(args, cell), make_pose(args)
+    v = [_number(args, k) for k in END_FIELDS]
+    T1 = pose_from_xyz_rpy(v[:3], v[3:])
+    raw = str(args.get("start", "any")).strip()
+    if raw == "any":
+        start = "any"
+    else:
+        view = _solved(robot, _key(T0))
+        try:
+            i = int(raw)
+        except ValueError:
+            raise ValueError(f"start must be 'any' or a solution index, got {raw!r}") from None
+        if not 0 <= i < len(view.q):
+            raise ValueError(f"start must be 'any' or a solution index in [0, {len(view.q) - 1}], got {i}")
+        start = view.q[i]
+    certify = args.get("certify") == "1"
+    P = plan(robot, LinearMove(T0, T1), start=start, samples=PLAN_SAMPLES, certify=certify)
+    out = {"feasible": P.feasible, "reason": P.reason, "summary": P.summary(), "certified": P.certified,
+           "steps": "certified" if certify else "sampled"}
+    if P.feasible:
+        vis = recording_viewer()
+        out["path"] = plan_scene(robot, vis, P)
+        out["commands"] = encode_commands(commands_of(vis))
+    return out
+
+
 # ----------------------------------------------------------------- tornado
 def make_app(cell: Transpressor | None = None):
     """The tornado application; ``cell`` is the command line's robot (see :func:`make_robot`)."""
@@ -187,6 +225,9 @@ def make_app(cell: Transpressor | None = None):
     class Path(Api):
         fn = staticmethod(path)
 
+    class Plan(Api):
+        fn = staticmethod(plan_request)
+
     class Default(tornado.web.RequestHandler):
         def get(self):
             self.write(default_inputs(cell))
@@ -206,6 +247,7 @@ def make_app(cell: Transpressor | None = None):
         (r"/", Page),
         (r"/api/solve", Solve),
         (r"/api/path", Path),
+        (r"/api/plan", Plan),
         (r"/api/default", Default),
         (r"/favicon.ico", NoIcon),
         (r"/meshcat/(main\.min\.js)", tornado.web.StaticFileHandler, {"path": meshcat_dir}),

@@ -37,6 +37,7 @@
       if (token !== state.token) return;  // a newer input has been given meanwhile
       state.meta = res.meta; state.pairs = res.pairs; state.query = q; state.selected = null; state.solo = false;
       state.hiddenClasses = {};
+      showStart();
       TV.load(viewer, res.commands);
       TV.fitCamera(viewer, res.meta.camera);
       labels.set(TV.solutionLabels(res.meta));
@@ -92,6 +93,7 @@
     document.querySelectorAll("#solutions tbody tr").forEach(function (tr) {
       tr.classList.toggle("selected", state.solo && Number(tr.dataset.ik) === state.selected);
     });
+    showStart();
     if (state.solo) {
       var s = sols[i];
       $("pair-info").textContent = "IKS " + i + ": " + s.name + ", class " + TV.signs(s.signs) + ", det J = " + fmt(s.det_j, 4);
@@ -194,13 +196,48 @@
     viewer.handle_command({ type: "delete", path: "/meshcat/path" });
     TV.setVisible(viewer, "/meshcat/ik", true);
     $("path-box").hidden = true;
+    $("plan-segments").hidden = true;
+    $("path-title").dataset.kind = "";
     if (state.meta) { TV.fitCamera(viewer, state.meta.camera); labels.set(TV.solutionLabels(state.meta)); }
   }
   $("stop-path").addEventListener("click", stopPath);
 
+  // The tool path box: a linear move from the current pose to the end pose, planned from the
+  // selected IKS (a row shown alone) or from any.
+  var END = { end_x: "end-x", end_y: "end-y", end_z: "end-z", end_roll: "end-roll", end_pitch: "end-pitch", end_yaw: "end-yaw" };
+  function planStart() { return state.solo && state.selected !== null ? String(state.selected) : "any"; }
+  function showStart() {
+    $("plan-start").textContent = planStart() === "any" ? "from any IKS (click a row to start from it)" : "from IKS " + state.selected;
+  }
+  function planInfo(text, bad) { var d = $("plan-info"); d.textContent = text; d.classList.toggle("bad", !!bad); }
+  function runPlan() {
+    var token = state.token, certify = $("plan-certify").checked, parts = [state.query || query()];
+    for (var k in END) parts.push(k + "=" + encodeURIComponent($(END[k]).value));
+    parts.push("start=" + planStart());
+    if (certify) parts.push("certify=1");
+    planInfo("planning (" + (certify ? "certifying every step" : "steps sampled") + ")\u2026", false);
+    getJSON("/api/plan?" + parts.join("&")).then(function (res) {
+      if (token !== state.token) return;
+      if (!res.feasible) { planInfo("no plan: " + res.reason + "\n" + res.summary, true); return; }
+      stopPath();
+      viewer.handle_command({ type: "delete", path: "/meshcat/path" });
+      TV.setVisible(viewer, "/meshcat/ik", false);
+      TV.load(viewer, res.commands);
+      TV.fitCamera(viewer, res.path.camera);
+      labels.set([]);
+      $("path-box").hidden = false;
+      state.player = TV.playPlan(viewer, res.path, $("path-title"), $("plan-segments"), $("detj-plot"), $("detj-readout"));
+      planInfo(res.reason + "; follow steps " + (res.steps === "certified" ? "certified where proven" : "sampled, not certified") +
+               ", reconfigurations certified; plan certified: " + res.certified, false);
+    }).catch(function (e) { planInfo("error: " + e.message, true); });
+  }
+  $("plan").addEventListener("click", runPlan);
+
   // Every edit recomputes, once typing pauses (a burst of input events is one request).
   var timer = null;
-  function soon() { clearTimeout(timer); timer = setTimeout(solve, 150); }
+  // A "change" event on blur after typing repeats the last query: not recomputed, so it keeps
+  // the selected row (the plan's start).
+  function soon() { clearTimeout(timer); timer = setTimeout(function () { if (query() !== state.query) solve(); }, 150); }
   for (var k in FIELDS) {
     $(FIELDS[k]).addEventListener("change", soon);
     $(FIELDS[k]).addEventListener("input", soon);
@@ -208,6 +245,7 @@
   function reset() {
     return getJSON("/api/default").then(function (d) {
       for (var k in FIELDS) $(FIELDS[k]).value = d[k];
+      for (var e in END) $(END[e]).value = d[e.slice(4)] + (e === "end_z" ? 0.2 : 0);  // a short move up
       solve();
     });
   }
