@@ -1,12 +1,10 @@
 """The viewer plays a motion plan: the offline page of `transpressor plan --html` (headless chromium)."""
 
-import json
-import re
-
 import numpy as np
 import pytest
 from browser import chromium
 from click.testing import CliRunner
+from test_explore import _reset, browser, page, server  # noqa: F401  (the explorer's fixtures, this module's own instances)
 
 from transpressor import Transpressor
 from transpressor.cli import main
@@ -75,23 +73,23 @@ def test_cli_plan_html_plays_the_plan_in_chromium(tmp_path, readme_plan):
     errors = []
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium(), args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
-        page = b.new_page(viewport={"width": 900, "height": 650})
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.route("**/*", lambda route: route.abort() if not route.request.url.startswith("file:") else route.continue_())
-        page.goto(out.as_uri())
-        page.wait_for_selector("#plan-segments li", timeout=20000)
-        items = page.locator("#plan-segments li")
+        pg = b.new_page(viewport={"width": 900, "height": 650})
+        pg.on("pageerror", lambda e: errors.append(str(e)))
+        pg.route("**/*", lambda route: route.abort() if not route.request.url.startswith("file:") else route.continue_())
+        pg.goto(out.as_uri())
+        pg.wait_for_selector("#plan-segments li", timeout=20000)
+        items = pg.locator("#plan-segments li")
         assert items.count() == len(P.segments)
         assert [items.nth(k).get_attribute("data-kind") for k in range(items.count())] == [s.kind for s in P.segments]
         # the reconfiguration is announced as such while it plays
-        page.wait_for_function("document.getElementById('path-title').dataset.kind === 'reconfigure'", timeout=15000)
-        assert "reconfigure: certified change of solution" in page.inner_text("#path-title")
-        assert "|det J| \u2265" in page.inner_text("#path-title")
-        r1 = page.inner_text("#detj-readout")
-        shot1 = page.screenshot()
-        page.wait_for_timeout(1500)
-        r2 = page.inner_text("#detj-readout")
-        shot2 = page.screenshot()
+        pg.wait_for_function("document.getElementById('path-title').dataset.kind === 'reconfigure'", timeout=15000)
+        assert "reconfigure: certified change of solution" in pg.inner_text("#path-title")
+        assert "|det J| \u2265" in pg.inner_text("#path-title")
+        r1 = pg.inner_text("#detj-readout")
+        shot1 = pg.screenshot()
+        pg.wait_for_timeout(1500)
+        r2 = pg.inner_text("#detj-readout")
+        shot2 = pg.screenshot()
         b.close()
     assert not errors, errors
     assert r1 != r2 and "det J = " in r1 and "segment " in r1
@@ -107,8 +105,6 @@ def test_cli_plan_html_refuses_an_infeasible_plan(tmp_path):
 
 
 # ----------------------------------------------------------------- the explorer's tool path box
-from test_explore import _reset, browser, page, server  # noqa: E402,F401  (the explorer's fixtures)
-
 
 def _fill(pg, prefix, values):
     for name, v in zip(("x", "y", "z", "roll", "pitch", "yaw"), values):
