@@ -115,6 +115,7 @@ def test_kernel_scratch_is_bounded_by_the_chunk(monkeypatch):
         return solve_batch_exact(Ts, table)
 
     monkeypatch.setattr(batch_module, "solve_batch_exact", spy)
+    monkeypatch.setattr(batch_module, "solve_batch_exact_parallel", spy)
     Ts = ROBOT.fk(random_q(333, 5))
     ik_batch(ROBOT.table, Ts, "exact", chunk=50)
     assert sizes == [50] * 6 + [33]

@@ -124,18 +124,19 @@ def pose_residuals(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
     return np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
 
 
-def ik_batch(robot, Ts, method: str = "auto", n: int = 50) -> list:
+def ik_batch(robot, Ts, method: str = "auto", n: int = 50, threads=None) -> list:
     """All IKS of world TCP poses ``Ts`` ``(N, 4, 4)``: solved on the reduced flange poses.
 
     Each result carries the joint values ``q`` of the robot (sorted again after the joint map),
-    the world TCP target as ``pose``, and residuals recomputed in world/TCP terms.
+    the world TCP target as ``pose``, and residuals recomputed in world/TCP terms. ``threads``
+    as in :func:`transpressor.ik.ik_batch`.
     """
     from .ik import ik_batch as dh_ik_batch
 
     targets, _ = as_pose_batch(Ts)
     flange = as_pose_batch(to_flange(robot, targets), "reduced flange pose")[0]
     out = []
-    for T, res in zip(targets, dh_ik_batch(robot.table, flange, method, n)):
+    for T, res in zip(targets, dh_ik_batch(robot.table, flange, method, n, threads=threads)):
         q = from_dh(robot, res.q) if len(res.q) else res.q
         order = np.lexsort(q.T[::-1]) if len(q) else np.zeros(0, int)
         names = None if res.config_names is None else tuple(res.config_names[i] for i in order)

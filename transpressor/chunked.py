@@ -4,10 +4,11 @@ One code path for every engine: the job is a top-level function ``func(arg) -> d
 arrays`` and one small argument per chunk (each chunk builds its own poses, so nothing large
 travels to the workers). The engine is
 
-- in-process (the default): Dask's synchronous local scheduler, no cluster, no pickling;
-- ``workers=N``: a ``dask.distributed.LocalCluster`` of N single-threaded worker processes
-  (numba kernels hold the GIL, so processes, not threads, give the parallelism), every
-  socket of it (scheduler, workers, nannies, dashboard) bound to 127.0.0.1;
+- in-process (the default): Dask's synchronous local scheduler, no cluster, no pickling; the
+  IK kernels spread each chunk's poses over numba's threads (all cores, :mod:`.ik.threads`);
+- ``workers=N``: a ``dask.distributed.LocalCluster`` of N worker processes with one thread
+  and one numba thread each, every socket of it (scheduler, workers, nannies, dashboard)
+  bound to 127.0.0.1; it pays only for long runs (``benchmarks/scaling.py``);
 - ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` cluster. Its results are
   unpickled in this process, so that cluster can run any code here: use only clusters you trust.
 
@@ -102,9 +103,11 @@ def _client(engine: Engine) -> Iterator[Any]:
     # Everything on loopback: the scheduler and worker sockets (host) and the scheduler's
     # HTTP server (dashboard_address; None would not switch it off but bind a fixed 8787), on
     # a free port so two clusters on one machine do not fight over it.
+    # One numba thread per worker process: the processes are the parallelism (in-process runs
+    # use numba's threads instead, transpressor.ik.threads), so N workers use N cores, not N^2.
     with LocalCluster(
         n_workers=engine.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-        dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR,
+        dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"},
     ) as cluster, Client(cluster) as client:
         yield client
 

@@ -211,7 +211,9 @@ class Transpressor:
             raise ValueError(f"T must have shape (4, 4), got {real_array(T, 'T').shape}; use ik_batch for (N, 4, 4)")
         return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
 
-    def ik_batch(self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None) -> "IKBatch | list[IKResult]":
+    def ik_batch(
+        self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None, threads=None
+    ) -> "IKBatch | list[IKResult]":
         """All IK solutions of each pose in ``Ts`` (``(N, 4, 4)``), computed in one batch call
         (validation, precision and options as in :meth:`ik`).
 
@@ -220,31 +222,34 @@ class Transpressor:
         (``.q``, ``.residuals``, ``.offsets``, ``.count``, ``.infinite``, ``.pose_index``),
         about 60 bytes per solution plus 105 per pose; a list of results for a cell (tool,
         base or joint map) or with limits. For inputs too large to hold all results at once,
-        stream them with :meth:`ik_iter`.
+        stream them with :meth:`ik_iter`. ``threads`` (default ``None``: all cores) spreads
+        the poses over numba's threads; the results are the same bits for any count.
         """
         if real_array(Ts, "Ts").shape == (4, 4):
             raise ValueError("Ts must have shape (N, 4, 4), got (4, 4); use ik for one pose")
         if cell.is_cell(self):
-            res = cell.ik_batch(self, pose_batch(Ts, "Ts", allow_single=False)[0], method, n)
+            res = cell.ik_batch(self, pose_batch(Ts, "Ts", allow_single=False)[0], method, n, threads)
         else:
-            res = ik_batch(self.table, Ts, method, n, name="Ts")
+            res = ik_batch(self.table, Ts, method, n, name="Ts", threads=threads)
         if limits is None and self.limits is None and not lifts and seed is None:
             return res
         lim = self.joint_limits if limits is None else limits
         return [apply_limits(r, lim, lifts, seed) for r in res]
 
-    def ik_iter(self, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK) -> "Iterator[IKBatch]":
+    def ik_iter(self, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, threads=None) -> "Iterator[IKBatch]":
         """Stream the IK solutions of many poses: one :class:`~transpressor.ik.IKBatch` per chunk.
 
         ``Ts`` is an ``(N, 4, 4)`` array (a ``np.memmap`` works), yielded ``chunk`` poses at
         a time, or an iterable of ``(m, 4, 4)`` pose arrays, one batch per item; only the
         current chunk is in memory. Bad arguments raise ``ValueError`` at once, a bad pose
         when its chunk is reached (see :func:`transpressor.ik.ik_iter`). A cell or a robot with
-        limits streams :meth:`ik_batch`'s results chunk by chunk the same way.
+        limits streams :meth:`ik_batch`'s results chunk by chunk the same way. ``threads`` as
+        in :meth:`ik_batch`.
         """
         if cell.is_cell(self) or self.limits is not None:
-            return ik_iter(self.table, Ts, method, n, chunk, solve=lambda part, name: self.ik_batch(part, method, n))
-        return ik_iter(self.table, Ts, method, n, chunk)
+            solve = lambda part, name: self.ik_batch(part, method, n, threads=threads)  # noqa: E731
+            return ik_iter(self.table, Ts, method, n, chunk, solve=solve, threads=threads)
+        return ik_iter(self.table, Ts, method, n, chunk, threads=threads)
 
     # ----------------------------------------------------------------- models
     def urdf(self) -> str:

@@ -18,10 +18,11 @@ import numpy as np
 
 from ..validation import pose_batch, real_array
 from .analytic import family_codes, solve_analytic_pose
-from .exact import compact_into, solve_batch_exact
+from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
 from .labels import configuration_labels
 from .result import IKBatch
-from .sampling import solve_batch_sampling
+from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
+from .threads import parallel_launch, resolve_threads, use_parallel
 
 METHODS = ("auto", "exact", "analytic", "sampling")
 CHUNK = 8192  # poses per kernel call: 8192 x 32 rows x 7 floats = 14.7 MB of scratch
@@ -43,11 +44,18 @@ def _check_table(table) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int):
-    """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``."""
-    if method == "exact":
-        return solve_batch_exact(np.ascontiguousarray(Ts), table)
-    return solve_batch_sampling(np.ascontiguousarray(Ts), table, int(n))
+def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int, threads: int = 1):
+    """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``.
+
+    On ``threads`` threads (:mod:`.threads`); the parallel drivers give the same bits.
+    """
+    Ts = np.ascontiguousarray(Ts)
+    if not use_parallel(threads, len(Ts)):
+        return solve_batch_exact(Ts, table) if method == "exact" else solve_batch_sampling(Ts, table, int(n))
+    with parallel_launch(threads):
+        if method == "exact":
+            return solve_batch_exact_parallel(Ts, table)
+        return solve_batch_sampling_parallel(Ts, table, int(n))
 
 
 def _compact(Q, R, cnt):
@@ -107,7 +115,7 @@ class _Rows:
         return self.q, self.r, self.labels
 
 
-def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK):
+def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK, threads=None):
     """Raw batch solve of validated ``(N, 4, 4)`` poses, compact, without result objects.
 
     Returns ``(q, residuals, count, infinite)``: ``q`` ``(count.sum(), 6)`` holds the
@@ -116,9 +124,11 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     ``count`` ``(N,)`` int64; ``infinite`` ``(N,)`` bool. (Before the batch layer it returned
     the kernel's ``(N, 32, 6)`` buffers; only the first two entries changed.) Poses are
     validated like every pose input (:func:`transpressor.validation.pose_batch`: a
-    ``ValueError`` names ``Ts``), rotations projected onto SO(3).
+    ``ValueError`` names ``Ts``), rotations projected onto SO(3). ``threads`` (default
+    ``None``: all cores) spreads the poses over numba's threads, same results.
     """
     _check_args(method, n, chunk, ("exact", "sampling"))
+    threads = resolve_threads(threads)
     table = _check_table(table)
     Ts = pose_batch(Ts, "Ts", allow_single=False)[0]
     N = len(Ts)
@@ -127,19 +137,19 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     infinite = np.zeros(N, dtype=bool)
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
-        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n)
+        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n, threads)
         rows.add_buffers(Q, R, count[s:e], e)
     q, r, _ = rows.finish()
     return q, r, count, infinite
 
 
-def _merge_chunk(table, T4, fam, numeric, n, first, names):
+def _merge_chunk(table, T4, fam, numeric, n, first, names, threads):
     """Compact rows of a chunk ``(m, 4, 4)`` with closed forms where ``fam != 0``, the kernel elsewhere."""
     rest = np.flatnonzero(fam == 0)
     cnt = np.zeros(len(T4), dtype=np.int64)
     inf = np.zeros(len(T4), dtype=bool)
     if rest.size:
-        Q, R, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n)
+        Q, R, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n, threads)
         qn, rn = _compact(Q, R, cnt[rest])
     found = {}
     for i in np.flatnonzero(fam):
@@ -159,14 +169,17 @@ def _merge_chunk(table, T4, fam, numeric, n, first, names):
     return q, r, cnt, inf
 
 
-def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T") -> IKBatch:
+def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
     """All IK solutions of each pose in ``T`` (``(N, 4, 4)``, or ``(4, 4)`` for one pose).
 
     Methods as in :mod:`transpressor.ik`. The poses are validated first (``ValueError``
     naming ``name[k]`` for the first bad one), then solved ``chunk`` at a time; the result
     is an :class:`~.result.IKBatch` (a sequence of :class:`~.result.IKResult`).
+    ``threads`` (default ``None``: all cores) spreads the poses over numba's threads
+    (:mod:`.threads`); the results are the same bits for any count.
     """
     _check_args(method, n, chunk)
+    threads = resolve_threads(threads)
     table = _check_table(table)
     Ts, _single = pose_batch(T, name)
     N = len(Ts)
@@ -192,10 +205,10 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
         e = min(s + chunk, N)
         T4[: e - s, :3] = poses[s:e]
         if fam[s:e].any():
-            q, r, cnt, infinite[s:e] = _merge_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names)
+            q, r, cnt, infinite[s:e] = _merge_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names, threads)
             rows_found = rows.add(q, r, e)
         else:
-            Q, R, cnt, infinite[s:e] = _kernel(table, T4[: e - s], numeric, n)
+            Q, R, cnt, infinite[s:e] = _kernel(table, T4[: e - s], numeric, n, threads)
             rows_found = rows.add_buffers(Q, R, cnt, e)
             del Q, R  # free the chunk's scratch before the labels are computed
         offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
@@ -204,7 +217,9 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
 
 
-def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, solve=None) -> Iterator[IKBatch]:
+def ik_iter(
+    table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, solve=None, threads=None
+) -> Iterator[IKBatch]:
     """Stream the IK solutions of many poses, one :class:`~.result.IKBatch` per chunk.
 
     ``Ts`` is either a numpy array of poses, ``(N, 4, 4)`` (or ``(4, 4)``), solved and
@@ -213,12 +228,14 @@ def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int
     Only the current chunk and its batch are held in memory. Each chunk is validated when
     it is reached: a bad pose raises ``ValueError`` naming it as ``Ts[start:stop][k]``
     (array) or ``Ts chunk j[k]`` (iterable), after the batches before it were yielded.
+    ``threads`` as in :func:`ik_batch` (each chunk uses them).
     """
     _check_args(method, n, chunk)
+    resolve_threads(threads)  # a bad count raises now, not at the first chunk
     if solve is None:  # a robot with a tool, base or limits passes its own batch solve
 
         def solve(part, name):
-            return ik_batch(table, part, method, n, chunk, name)
+            return ik_batch(table, part, method, n, chunk, name, threads)
 
     if isinstance(Ts, np.ndarray):
         if Ts.ndim not in (2, 3) or Ts.shape[-2:] != (4, 4):

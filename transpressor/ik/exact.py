@@ -12,6 +12,8 @@ reaching the pose to :data:`~.polish.RESIDUAL_TOL` are kept.
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
+
 from .._jit import njit
 
 from ..dh import frames_into
@@ -330,6 +332,18 @@ def solve_batch_exact(Ts, table):
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in range(Ts.shape[0]):
         cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k])
+    return Q, R, cnt, inf
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_exact_parallel(Ts, table):
+    """:func:`solve_batch_exact` with the poses spread over numba's threads (bit-identical:
+    every pose is solved by the same serial code into its own rows)."""
+    Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        cnt[k] = c
+        inf[k] = i
     return Q, R, cnt, inf
 
 

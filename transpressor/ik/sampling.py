@@ -12,6 +12,8 @@ there the sampled tangency is rounding noise and its sign changes mean nothing.
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
+
 from .._jit import njit
 
 from .circle import N_SAMPLES
@@ -64,4 +66,15 @@ def solve_batch_sampling(Ts, table, n):
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in range(Ts.shape[0]):
         cnt[k], inf[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+    return Q, R, cnt, inf
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_sampling_parallel(Ts, table, n):
+    """:func:`solve_batch_sampling` with the poses spread over numba's threads (bit-identical)."""
+    Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        c, i = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+        cnt[k] = c
+        inf[k] = i
     return Q, R, cnt, inf
