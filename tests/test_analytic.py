@@ -108,3 +108,23 @@ def test_vertical_pose_on_the_axis_is_a_continuum():
     T[2, 3] = 3.0
     res = r.ik(T, method="analytic")
     assert res.infinite and res.count == 0 and r.ik(T, method="exact").infinite
+
+
+def test_vertical_names_match_the_geometry_of_each_solution():
+    """Sect. 3.3: wrist in/out has theta4 in {0, pi}; left/right has z4 = +-z1 (theta2 + theta3 = 0
+    elbow down, pi elbow up); names are distinct within a pose."""
+    seen = set()
+    for r, T in _family_cases("vertical", 120, 700):
+        qa, _ra, names, _inf = solve_analytic_pose(r.table, T)
+        assert len(set(names)) == len(names)
+        for q, name in zip(qa, names):
+            head, shoulder, elbow = name.split(", ")
+            seen.add(head)
+            assert shoulder in ("shoulder front", "shoulder back") and elbow in ("elbow up", "elbow down")
+            if head in ("wrist in", "wrist out"):
+                assert min(abs(math.remainder(q[3], math.pi)), abs(math.remainder(q[3] - math.pi, math.pi))) < 1e-7
+            else:
+                assert head in ("left", "right")
+                t23 = math.pi if elbow == "elbow up" else 0.0
+                assert abs(math.remainder(q[1] + q[2] - t23, 2 * math.pi)) < 1e-7
+    assert seen == {"wrist in", "wrist out", "left", "right"}

@@ -110,15 +110,21 @@ def test_sampling_batch_is_bit_identical_to_one_kernel_call(mixed):
 def test_kernel_scratch_is_bounded_by_the_chunk(monkeypatch):
     sizes = []
 
-    def spy(Ts, table):
-        sizes.append(len(Ts))
-        return solve_batch_exact(Ts, table)
+    def spy(kernel):
+        def run(Ts, *args):
+            sizes.append(len(Ts))
+            return kernel(Ts, *args)
 
-    monkeypatch.setattr(batch_module, "solve_batch_exact", spy)
-    monkeypatch.setattr(batch_module, "solve_batch_exact_parallel", spy)
+        return run
+
+    for name in ("solve_batch", "solve_batch_parallel", "solve_batch_exact", "solve_batch_exact_parallel"):
+        monkeypatch.setattr(batch_module, name, spy(getattr(batch_module, name)))
     Ts = ROBOT.fk(random_q(333, 5))
     ik_batch(ROBOT.table, Ts, "exact", chunk=50)
     assert sizes == [50] * 6 + [33]
+    sizes.clear()
+    ik_batch(ROBOT.table, Ts, "auto", chunk=100)
+    assert sizes == [100] * 3 + [33]
     sizes.clear()
     solve_arrays(ROBOT.table, Ts, "exact", chunk=128)
     assert sizes == [128, 128, 77]

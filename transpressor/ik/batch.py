@@ -11,16 +11,16 @@ per pose (:class:`~.result.IKBatch`) instead of 1.8 KB per pose in buffers.
 from __future__ import annotations
 
 import numbers
-import sys
 from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from ..validation import pose_batch, real_array
-from .analytic import family_codes, solve_analytic_pose
+from .analytic import NAMES, family_codes, solve_analytic_pose
+from .drivers import compact_codes_into, solve_batch, solve_batch_parallel
 from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
 from .labels import configuration_labels
-from .result import IKBatch
+from .result import ClosedNames, IKBatch
 from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
 from .threads import parallel_launch, resolve_threads, use_parallel
 
@@ -58,14 +58,6 @@ def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int, threads: int
         return solve_batch_sampling_parallel(Ts, table, int(n))
 
 
-def _compact(Q, R, cnt):
-    """The rows found in the 32-row buffers, pose after pose."""
-    total = int(cnt.sum())
-    q, r = np.empty((total, 6)), np.empty(total)
-    compact_into(Q, R, cnt, q, r, 0)
-    return q, r
-
-
 class _Rows:
     """Solution rows of a batch, grown chunk by chunk.
 
@@ -74,12 +66,13 @@ class _Rows:
     rate of solutions per pose seen so far, so a copying allocator grows only a few times.
     """
 
-    def __init__(self, n_poses: int, labels: bool = True) -> None:
+    def __init__(self, n_poses: int, labels: bool = True, codes: bool = False) -> None:
         self.n_poses = n_poses
         self.used = 0
         self.q = np.empty((0, 6))
         self.r = np.empty(0)
         self.labels = np.empty((0, 4), dtype=np.int8) if labels else None
+        self.codes = np.empty(0, dtype=np.int8) if codes else None
 
     def _reserve(self, rows: int, done: int) -> slice:
         """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
@@ -91,16 +84,12 @@ class _Rows:
         self.used = need
         return sl
 
-    def add_buffers(self, Q, R, cnt, done: int) -> slice:
-        """Add the rows found in a chunk's 32-row buffers (compacted straight into place)."""
+    def add_buffers(self, Q, R, cnt, done: int, C=None) -> slice:
+        """Add the rows found in a chunk's 32-row buffers (and name codes ``C``), compacted straight into place."""
         sl = self._reserve(int(cnt.sum()), done)
         compact_into(Q, R, cnt, self.q, self.r, sl.start)
-        return sl
-
-    def add(self, q, r, done: int) -> slice:
-        """Add compact rows."""
-        sl = self._reserve(len(q), done)
-        self.q[sl], self.r[sl] = q, r
+        if self.codes is not None:
+            compact_codes_into(C, cnt, self.codes, sl.start)
         return sl
 
     def _resize(self, cap: int) -> None:
@@ -108,6 +97,8 @@ class _Rows:
         self.r.resize(cap, refcheck=False)
         if self.labels is not None:
             self.labels.resize((cap, 4), refcheck=False)
+        if self.codes is not None:
+            self.codes.resize(cap, refcheck=False)
 
     def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         if len(self.q) != self.used:
@@ -143,30 +134,12 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     return q, r, count, infinite
 
 
-def _merge_chunk(table, T4, fam, numeric, n, first, names, threads):
-    """Compact rows of a chunk ``(m, 4, 4)`` with closed forms where ``fam != 0``, the kernel elsewhere."""
-    rest = np.flatnonzero(fam == 0)
-    cnt = np.zeros(len(T4), dtype=np.int64)
-    inf = np.zeros(len(T4), dtype=bool)
-    if rest.size:
-        Q, R, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n, threads)
-        qn, rn = _compact(Q, R, cnt[rest])
-    found = {}
-    for i in np.flatnonzero(fam):
-        qa, ra, nm, inf[i] = solve_analytic_pose(table, T4[i])
-        cnt[i] = len(qa)
-        found[i] = qa, ra
-        names[first + int(i)] = tuple(sys.intern(s) for s in nm)  # a few distinct strings, shared
-    offs = np.concatenate([[0], np.cumsum(cnt)])
-    q = np.empty((offs[-1], 6))
-    r = np.empty(offs[-1])
-    if rest.size:
-        within = np.arange(len(qn)) - np.repeat(np.cumsum(cnt[rest]) - cnt[rest], cnt[rest])
-        dest = np.repeat(offs[rest], cnt[rest]) + within
-        q[dest], r[dest] = qn, rn
-    for i, (qa, ra) in found.items():
-        q[offs[i] : offs[i + 1]], r[offs[i] : offs[i + 1]] = qa, ra
-    return q, r, cnt, inf
+def _driver(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
+    """One call of the compiled driver (:mod:`.drivers`) on ``(m, 4, 4)`` poses, on ``threads`` threads."""
+    if not use_parallel(threads, len(Ts)):
+        return solve_batch(Ts, table, closed, sampling, n)
+    with parallel_launch(threads):
+        return solve_batch_parallel(Ts, table, closed, sampling, n)
 
 
 def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
@@ -183,38 +156,29 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     table = _check_table(table)
     Ts, _single = pose_batch(T, name)
     N = len(Ts)
-    fam = family_codes(Ts) if method in ("auto", "analytic") else np.zeros(N, dtype=np.int8)
-    if method == "analytic" and not fam.all():
-        solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
-    # p_E beyond the reach a2 + d4 + a5 of the shoulder (0, 0, d1) has no solution; the closed
-    # forms would overflow on absurd positions (|p_E| ~ 1e160), so those go to the kernel.
-    reach = table[1, 1] + table[3, 0] + table[4, 1]
-    with np.errstate(over="ignore"):  # |p_E| ~ 1e160 squares to inf: far, as it should be
-        far = np.linalg.norm(Ts[:, :3, 3] - [0.0, 0.0, table[0, 0]], axis=1) > reach * (1 + 1e-9)
-    fam[far] = 0
-    poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
-    del Ts
-    numeric = "sampling" if method == "sampling" else "exact"
-    rows = _Rows(N)
+    if method == "analytic":
+        fam = family_codes(Ts)
+        if not fam.all():
+            solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
+    closed = method in ("auto", "analytic")
+    sampling = method == "sampling"
+    rows = _Rows(N, codes=closed)
     offsets = np.zeros(N + 1, dtype=np.int64)
     infinite = np.zeros(N, dtype=bool)
-    names: dict[int, tuple[str, ...]] = {}
-    T4 = np.zeros((min(chunk, N), 4, 4))
-    T4[:, 3, 3] = 1.0
+    in_closed = np.zeros(N, dtype=bool) if closed else None
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
-        T4[: e - s, :3] = poses[s:e]
-        if fam[s:e].any():
-            q, r, cnt, infinite[s:e] = _merge_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names, threads)
-            rows_found = rows.add(q, r, e)
-        else:
-            Q, R, cnt, infinite[s:e] = _kernel(table, T4[: e - s], numeric, n, threads)
-            rows_found = rows.add_buffers(Q, R, cnt, e)
-            del Q, R  # free the chunk's scratch before the labels are computed
+        Q, R, C, cnt, infinite[s:e], fam = _driver(table, Ts[s:e], closed, sampling, int(n), threads)
+        rows_found = rows.add_buffers(Q, R, cnt, e, C)
+        del Q, R, C  # free the chunk's scratch before the labels are computed
+        if closed:
+            in_closed[s:e] = fam != 0
         offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
         rows.labels[rows_found] = configuration_labels(rows.q[rows_found], table)
     q, r, labels = rows.finish()
-    return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
+    names = ClosedNames(rows.codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
+    poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
+    return IKBatch(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
 
 
 def ik_iter(

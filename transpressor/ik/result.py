@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import operator
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -108,6 +108,33 @@ class IKResult:
         }
 
 
+class ClosedNames(Mapping[int, tuple]):
+    """``{pose index: configuration names}`` of a batch's closed-form poses, built on access.
+
+    Stores one int8 code per solution row (into ``table``, the closed form's names) and one
+    flag per pose, instead of a tuple of strings per pose.
+    """
+
+    def __init__(self, codes: np.ndarray, closed: np.ndarray, offsets: np.ndarray, table: tuple[str, ...]) -> None:
+        self.codes, self.closed, self.offsets, self.table = codes, closed, offsets, table
+
+    def __getitem__(self, i: int) -> tuple[str, ...]:
+        if not (0 <= i < len(self.closed) and self.closed[i]):
+            raise KeyError(i)
+        t = self.table
+        return tuple([t[c] for c in self.codes[self.offsets[i] : self.offsets[i + 1]].tolist()])
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(np.flatnonzero(self.closed).tolist())
+
+    def __len__(self) -> int:
+        return int(np.count_nonzero(self.closed))
+
+    def take(self, sel, rows, offsets) -> "ClosedNames":
+        """The names of poses ``sel`` (rows ``rows``, new ``offsets``), as in :meth:`IKBatch._take`."""
+        return ClosedNames(self.codes[rows], self.closed[sel], offsets, self.table)
+
+
 class IKBatch(Sequence[IKResult]):
     """All IK solutions of ``N`` poses, stored compactly (memory proportional to the solutions).
 
@@ -129,7 +156,8 @@ class IKBatch(Sequence[IKResult]):
     poses : ``(N, 3, 4)`` or ``(N, 4, 4)`` float, the targets (only the top three rows are kept).
     method : solver of the poses not in ``names``.
     names : ``{pose index: configuration names}`` of the poses solved in closed form
-        (method ``"analytic"``); their names come from the closed-form solver.
+        (method ``"analytic"``); their names come from the closed-form solver. A dict, or a
+        :class:`ClosedNames` (built per pose on access).
     """
 
     def __init__(self, q, residuals, labels, offsets, infinite, poses, method: str, names=None) -> None:
@@ -154,7 +182,7 @@ class IKBatch(Sequence[IKResult]):
         self._infinite = np.asarray(infinite, dtype=bool)
         self._poses = np.asarray(poses, dtype=float)[:, :3, :]
         self._method = method
-        self._names = dict(names or {})
+        self._names = names if isinstance(names, ClosedNames) else dict(names or {})
 
     # ----------------------------------------------------------------- arrays
     @property
@@ -240,10 +268,11 @@ class IKBatch(Sequence[IKResult]):
         start, stop, step = sl.indices(len(self))
         n = len(range(start, stop, step))
         names = {}
-        for i, v in self._names.items():
-            k, rem = divmod(i - start, step)
-            if rem == 0 and 0 <= k < n:
-                names[k] = v
+        if not isinstance(self._names, ClosedNames):
+            for i, v in self._names.items():
+                k, rem = divmod(i - start, step)
+                if rem == 0 and 0 <= k < n:
+                    names[k] = v
         if step == 1:  # contiguous: views, no copy of the solutions
             sel = slice(start, start + n)
             offs = self._offsets[start : start + n + 1] - self._offsets[start]
@@ -254,6 +283,8 @@ class IKBatch(Sequence[IKResult]):
             offs = np.concatenate([[0], np.cumsum(cnt)])
             # row r of the new batch is row r - offs[pose] of that pose's rows here
             rows = np.repeat(self._offsets[sel] - offs[:-1], cnt) + np.arange(offs[-1])
+        if isinstance(self._names, ClosedNames):
+            names = self._names.take(sel, rows, offs)
         return IKBatch(
             self._q[rows], self._r[rows], self._labels[rows], offs, self._infinite[sel], self._poses[sel], self._method, names
         )

@@ -1,0 +1,89 @@
+"""The compiled batch driver of :func:`.batch.ik_batch`: every method, per pose, in one loop.
+
+With ``closed`` (methods ``"auto"`` and ``"analytic"``) each pose is classified in compiled
+code (:func:`.analytic.family_code`); poses of the paper's two families within reach get the
+closed form (:func:`.analytic.solve_closed_pose`, with the paper's configuration names as
+codes), every other pose the exact solver (or the sampling baseline). The closed forms stay
+the solver of the family poses because the tangency polynomial degenerates there (double
+roots for vertical ``z_E``, ``S`` through the axis at ``rho_E = a5``, continua), where the
+closed form is complete by construction and gives the names; compiled, it costs less than
+the exact solver. Serial and parallel (``prange``) drivers run the same per-pose code, so
+their results are the same bits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from .._jit import njit
+from .analytic import FAMILY_TOL, family_code, solve_closed_pose
+from .exact import MAX_SOL, solve_pose_exact
+from .sampling import solve_pose_sampling
+
+
+@njit(cache=True)
+def solve_pose(TE, table, closed, sampling, n, Q, R, C):
+    """One pose into ``Q``/``R``/``C`` (name codes, -1: none); returns ``(count, infinite, family)``."""
+    if closed:
+        fam = family_code(TE, FAMILY_TOL)
+        if fam != 0:
+            # p_E beyond the reach a2 + d4 + a5 of the shoulder (0, 0, d1) has no solution;
+            # the closed forms would overflow on absurd positions (|p_E| ~ 1e160).
+            reach = table[1, 1] + table[3, 0] + table[4, 1]
+            dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - table[0, 0]) ** 2)
+            if dist <= reach * (1 + 1e-9):
+                cnt, inf = solve_closed_pose(TE, table, fam, Q, R, C)
+                return cnt, inf, fam
+    if sampling:
+        cnt, inf = solve_pose_sampling(TE, table, n, Q, R)
+    else:
+        cnt, inf = solve_pose_exact(TE, table, Q, R)
+    return cnt, inf, 0
+
+
+@njit(cache=True)
+def _alloc(m):
+    return (
+        np.full((m, MAX_SOL, 6), np.nan),
+        np.full((m, MAX_SOL), np.nan),
+        np.full((m, MAX_SOL), -1, dtype=np.int8),
+        np.zeros(m, dtype=np.int64),
+        np.zeros(m, dtype=np.bool_),
+        np.zeros(m, dtype=np.int8),
+    )
+
+
+@njit(cache=True)
+def solve_batch(Ts, table, closed, sampling, n):
+    """``(m, 4, 4)`` poses -> ``(Q (m, 32, 6), R (m, 32), C (m, 32) int8, count, infinite, family)``.
+
+    ``family`` is the family code of the poses solved in closed form, 0 for the others.
+    """
+    Q, R, C, cnt, inf, fam = _alloc(Ts.shape[0])
+    for k in range(Ts.shape[0]):
+        cnt[k], inf[k], fam[k] = solve_pose(Ts[k], table, closed, sampling, n, Q[k], R[k], C[k])
+    return Q, R, C, cnt, inf, fam
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_parallel(Ts, table, closed, sampling, n):
+    """:func:`solve_batch` with the poses spread over numba's threads (bit-identical)."""
+    Q, R, C, cnt, inf, fam = _alloc(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        c, i, f = solve_pose(Ts[k], table, closed, sampling, n, Q[k], R[k], C[k])
+        cnt[k] = c
+        inf[k] = i
+        fam[k] = f
+    return Q, R, C, cnt, inf, fam
+
+
+@njit(cache=True)
+def compact_codes_into(C, cnt, c, start):
+    """The name codes of the rows found, pose after pose, into ``c[start:]`` (as :func:`.exact.compact_into`)."""
+    j = start
+    for k in range(cnt.shape[0]):
+        for i in range(cnt[k]):
+            c[j] = C[k, i]
+            j += 1
+    return j
