@@ -1,27 +1,34 @@
-"""IK throughput and completeness, all solvers side by side in one run (one core).
+"""IK throughput and completeness, all solvers side by side in one run.
 
-    .venv/bin/python benchmarks/ik.py [--poses 10000] [--oracle-poses 100]
+    .venv/bin/python benchmarks/ik.py [--poses 10000] [--oracle-poses 100] [--repeat 3] [--no-cold]
 
 Completeness is the fraction of the oracle's solutions (multi-start Newton, 2000 starts,
-tests/oracle.py) that a solver returns, on the first ``--oracle-poses`` poses.
+tests/oracle.py) that a solver returns, on the first ``--oracle-poses`` poses. Times are the
+minimum of ``--repeat`` runs (the machine may be shared). The speed table puts side by side:
+the naive root step (numpy ``eigvals`` of one 10x10 companion matrix per pose, batched), the
+public ``ik_batch`` end to end on 1 and 2 threads, vertical and ``z1``-axis family poses
+through the default ``method="auto"``, the single call ``robot.ik(T)``, and the cold start
+(first call in a fresh process with an empty ``NUMBA_CACHE_DIR``, so every kernel compiles).
 """
 
 from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")  # one core, also for numpy's BLAS
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # numpy's BLAS on one core (the eigvals baseline)
 
 import argparse  # noqa: E402
 import platform  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from families import vertical_poses, zaxis_poses  # noqa: E402
 from oracle import match, multistart_solutions  # noqa: E402
 
 from transpressor import Transpressor  # noqa: E402
@@ -38,11 +45,70 @@ def _as_lists(q, cnt):
     return np.split(q, np.cumsum(cnt)[:-1])
 
 
+def _best(fn, repeat: int) -> float:
+    """Minimum wall time of ``repeat`` runs of ``fn``."""
+    return min(_timed(fn)[1] for _ in range(repeat))
+
+
+_COLD = """
+import time
+t = time.perf_counter()
+import numpy as np
+from transpressor import Transpressor
+r = Transpressor()
+r.ik(r.fk(np.array([0.3, -0.5, 1.0, 0.2, 0.7, -0.4])))
+print(time.perf_counter() - t)
+"""
+
+
+def cold_start() -> float:
+    """Seconds from ``import transpressor`` to the first ``ik`` result, every kernel compiled."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+        out = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
+
+
+def speed_table(robot, Ts, repeat: int, cold: bool) -> None:
+    """The speed rows (see the module docstring), per pose and relative to the naive root step."""
+    n = len(Ts)
+    rng = np.random.default_rng(1)
+    comp = np.zeros((n, 10, 10))
+    comp[:, 1:, :-1] = np.eye(9)
+    comp[:, :, -1] = rng.normal(size=(n, 10))  # a companion matrix per pose: time does not depend on values
+    vert = vertical_poses(n, 2, robot.reach)
+    vert[:, 2, 3] += robot.d1
+    zax = zaxis_poses(n, 3, robot.reach, robot.d1)
+    n_single = min(n, 3000)
+    cases = [
+        ("naive root step (numpy eigvals, 10x10 per pose)", n, lambda: np.linalg.eigvals(comp)),
+        ("ik_batch, generic poses, 1 thread", n, lambda: robot.ik_batch(Ts, threads=1)),
+        ("ik_batch, generic poses, 2 threads", n, lambda: robot.ik_batch(Ts, threads=2)),
+        ("ik_batch auto, vertical z_E poses, 2 threads", n, lambda: robot.ik_batch(vert, threads=2)),
+        ("ik_batch auto, z1-axis poses, 2 threads", n, lambda: robot.ik_batch(zax, threads=2)),
+        ("ik_batch auto, vertical z_E poses, 1 thread", n, lambda: robot.ik_batch(vert, threads=1)),
+        ("single call robot.ik(T), loop", n_single, lambda: [robot.ik(T) for T in Ts[:n_single]]),
+    ]
+    for _name, _n, fn in cases[1:]:
+        fn()  # warm (cache load) outside the timings
+    per = [(name, _best(fn, repeat) / m * 1e6) for name, m, fn in cases]
+    base = per[0][1]
+    print(f"{'case':50s} {'us/pose':>9s} {'vs eigvals':>11s}")
+    for name, us in per:
+        print(f"{name:50s} {us:9.2f} {us / base:11.2f}")
+    gen1, gen2 = per[1][1], per[2][1]
+    print(f"\n1 -> 2 threads: {gen1 / gen2:.2f}x; family / generic (2 threads): vertical {per[3][1] / gen2:.2f}, z1 axis {per[4][1] / gen2:.2f}")
+    if cold:
+        print(f"cold start (fresh process, empty NUMBA_CACHE_DIR, import to first ik): {cold_start():.1f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--poses", type=int, default=10_000)
     ap.add_argument("--oracle-poses", type=int, default=100)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-start measurement (it compiles everything)")
     args = ap.parse_args()
 
     robot = Transpressor()
@@ -56,7 +122,11 @@ def main() -> None:
     robot.ik(Ts[0])
 
     print(f"transpressor IK benchmark, {args.poses} random poses of the default robot (a2=3, d4=2, a5=1/2)")
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, one used; python {platform.python_version()}")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; python {platform.python_version()}; load {os.getloadavg()[0]:.2f}\n")
+    speed_table(robot, Ts, args.repeat, not args.no_cold)
+    if args.oracle_poses <= 0:
+        return
+    print("\ncompleteness (one run each; times include the results)")
     oracle, t_oracle = _timed(lambda: [multistart_solutions(robot, T, starts=2000, seed=k) for k, T in enumerate(sub)])
     n_oracle = sum(len(o) for o in oracle)
     print(f"oracle: multi-start Newton, 2000 starts, {len(sub)} poses, {n_oracle} solutions, {t_oracle:.1f} s\n")

@@ -11,6 +11,7 @@ import numpy as np
 
 from . import cell, determinant, dh
 from .ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter
+from .ik.batch import solve_validated
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
 from .limits import DEFAULT_LIMITS, apply_limits, as_limits
 from .urdf import generate_urdf
@@ -207,9 +208,13 @@ class Transpressor:
         every ``2 pi`` lift inside them (default limits ``+-2 pi``), and ``seed`` marks the row
         nearest to it: a :class:`~transpressor.limits.LimitedIKResult`.
         """
-        if real_array(T, "T").shape != (4, 4):
-            raise ValueError(f"T must have shape (4, 4), got {real_array(T, 'T').shape}; use ik_batch for (N, 4, 4)")
-        return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
+        shape = real_array(T, "T").shape
+        if shape != (4, 4):
+            raise ValueError(f"T must have shape (4, 4), got {shape}; use ik_batch for (N, 4, 4)")
+        if cell.is_cell(self) or limits is not None or self.limits is not None or lifts or seed is not None:
+            return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
+        # The batch solve with N = 1 on the pose validated once (the table is the robot's own).
+        return solve_validated(self.table, pose_batch(T, "T")[0], method, n, CHUNK, 1)[0]
 
     def ik_batch(
         self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None, threads=None

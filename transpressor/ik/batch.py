@@ -1,6 +1,8 @@
 """Batch IK with memory proportional to the solutions found, and a streaming path.
 
-The compiled drivers (:func:`.exact.solve_batch_exact`, :func:`.sampling.solve_batch_sampling`)
+The compiled drivers (:func:`.drivers.solve_batch` for :func:`ik_batch`, every method per
+pose; :func:`.exact.solve_batch_exact` and :func:`.sampling.solve_batch_sampling` for
+:func:`solve_arrays`; each also as a ``prange`` twin on numba's threads, :mod:`.threads`)
 write into buffers of :data:`~.exact.MAX_SOL` = 32 rows per pose (room for any count: a 6R
 arm has at most 16 isolated solutions; random poses of the Transpressor have 8 on average).
 They are fed :data:`CHUNK` poses at a time and only the rows found are kept, so that
@@ -17,9 +19,8 @@ import numpy as np
 
 from ..validation import pose_batch, real_array
 from .analytic import NAMES, family_codes, solve_analytic_pose
-from .drivers import compact_codes_into, solve_batch, solve_batch_parallel
+from .drivers import compact_all, compact_rows, solve_batch, solve_batch_parallel, solve_compact
 from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
-from .labels import configuration_labels
 from .result import ClosedNames, IKBatch
 from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
 from .threads import parallel_launch, resolve_threads, use_parallel
@@ -66,13 +67,14 @@ class _Rows:
     rate of solutions per pose seen so far, so a copying allocator grows only a few times.
     """
 
-    def __init__(self, n_poses: int, labels: bool = True, codes: bool = False) -> None:
+    def __init__(self, n_poses: int, full: bool = True) -> None:
         self.n_poses = n_poses
         self.used = 0
         self.q = np.empty((0, 6))
         self.r = np.empty(0)
-        self.labels = np.empty((0, 4), dtype=np.int8) if labels else None
-        self.codes = np.empty(0, dtype=np.int8) if codes else None
+        # labels and closed-form name codes (ik_batch), or only q and residuals (solve_arrays)
+        self.labels = np.empty((0, 4), dtype=np.int8) if full else None
+        self.codes = np.empty(0, dtype=np.int8) if full else None
 
     def _reserve(self, rows: int, done: int) -> slice:
         """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
@@ -84,13 +86,14 @@ class _Rows:
         self.used = need
         return sl
 
-    def add_buffers(self, Q, R, cnt, done: int, C=None) -> slice:
-        """Add the rows found in a chunk's 32-row buffers (and name codes ``C``), compacted straight into place."""
+    def add_buffers(self, Q, R, cnt, done: int, C=None, L=None) -> None:
+        """Add the rows found in a chunk's 32-row buffers (with name codes ``C`` and labels
+        ``L`` when full), compacted straight into place."""
         sl = self._reserve(int(cnt.sum()), done)
-        compact_into(Q, R, cnt, self.q, self.r, sl.start)
-        if self.codes is not None:
-            compact_codes_into(C, cnt, self.codes, sl.start)
-        return sl
+        if self.codes is None:
+            compact_into(Q, R, cnt, self.q, self.r, sl.start)
+        else:
+            compact_rows(Q, R, C, L, cnt, self.q, self.r, self.codes, self.labels, sl.start)
 
     def _resize(self, cap: int) -> None:
         self.q.resize((cap, 6), refcheck=False)  # no views of these buffers outlive a method call
@@ -100,10 +103,10 @@ class _Rows:
         if self.codes is not None:
             self.codes.resize(cap, refcheck=False)
 
-    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         if len(self.q) != self.used:
             self._resize(self.used)
-        return self.q, self.r, self.labels
+        return self.q, self.r, self.labels, self.codes
 
 
 def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK, threads=None):
@@ -123,23 +126,23 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     table = _check_table(table)
     Ts = pose_batch(Ts, "Ts", allow_single=False)[0]
     N = len(Ts)
-    rows = _Rows(N, labels=False)
+    rows = _Rows(N, full=False)
     count = np.zeros(N, dtype=np.int64)
     infinite = np.zeros(N, dtype=bool)
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
         Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n, threads)
         rows.add_buffers(Q, R, count[s:e], e)
-    q, r, _ = rows.finish()
+    q, r, _, _ = rows.finish()
     return q, r, count, infinite
 
 
 def _driver(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
     """One call of the compiled driver (:mod:`.drivers`) on ``(m, 4, 4)`` poses, on ``threads`` threads."""
     if not use_parallel(threads, len(Ts)):
-        return solve_batch(Ts, table, closed, sampling, n)
+        return solve_batch(Ts, table, closed, sampling, n, True)
     with parallel_launch(threads):
-        return solve_batch_parallel(Ts, table, closed, sampling, n)
+        return solve_batch_parallel(Ts, table, closed, sampling, n, True)
 
 
 def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
@@ -155,6 +158,17 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     threads = resolve_threads(threads)
     table = _check_table(table)
     Ts, _single = pose_batch(T, name)
+    return solve_validated(table, Ts, method, n, chunk, threads)
+
+
+def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chunk: int, threads: int) -> IKBatch:
+    """:func:`ik_batch` on poses and a table already validated by it (``Ts`` from
+    :func:`~transpressor.validation.pose_batch`, ``table`` a robot's), ``threads`` resolved.
+
+    The one solve path of the package: :meth:`Transpressor.ik <transpressor.Transpressor.ik>`
+    calls it with ``N = 1`` after validating its one pose, to skip validating it twice.
+    """
+    _check_args(method, n, chunk)
     N = len(Ts)
     if method == "analytic":
         fam = family_codes(Ts)
@@ -162,23 +176,31 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
             solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
     closed = method in ("auto", "analytic")
     sampling = method == "sampling"
-    rows = _Rows(N, codes=closed)
-    offsets = np.zeros(N + 1, dtype=np.int64)
-    infinite = np.zeros(N, dtype=bool)
-    in_closed = np.zeros(N, dtype=bool) if closed else None
-    for s in range(0, N, chunk):
-        e = min(s + chunk, N)
-        Q, R, C, cnt, infinite[s:e], fam = _driver(table, Ts[s:e], closed, sampling, int(n), threads)
-        rows_found = rows.add_buffers(Q, R, cnt, e, C)
-        del Q, R, C  # free the chunk's scratch before the labels are computed
-        if closed:
+    if N <= chunk and not use_parallel(threads, N):  # every single call: one compiled call, exact-size outputs
+        q, r, codes, labels, offsets, infinite, fam = solve_compact(Ts, table, closed, sampling, int(n))
+        in_closed = fam != 0
+    elif N <= chunk:
+        Q, R, C, L, _cnt, infinite, fam = _driver(table, Ts, closed, sampling, int(n), threads)
+        q, r, codes, labels, offsets = compact_all(Q, R, C, L, _cnt)
+        in_closed = fam != 0
+    else:
+        rows = _Rows(N)
+        offsets = np.zeros(N + 1, dtype=np.int64)
+        infinite = np.zeros(N, dtype=bool)
+        in_closed = np.zeros(N, dtype=bool)
+        for s in range(0, N, chunk):
+            e = min(s + chunk, N)
+            Q, R, C, L, cnt, infinite[s:e], fam = _driver(table, Ts[s:e], closed, sampling, int(n), threads)
+            rows.add_buffers(Q, R, cnt, e, C, L)
+            del Q, R, C, L  # free the chunk's scratch
             in_closed[s:e] = fam != 0
-        offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
-        rows.labels[rows_found] = configuration_labels(rows.q[rows_found], table)
-    q, r, labels = rows.finish()
-    names = ClosedNames(rows.codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
+            offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
+        q, r, labels, codes = rows.finish()
+    names = ClosedNames(codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
+    if N == 1:  # a slice of the one pose is as contiguous as a copy of it
+        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names)
     poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
-    return IKBatch(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
+    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
 
 
 def ik_iter(

@@ -19,6 +19,7 @@ from numba import prange
 from .._jit import njit
 from .analytic import FAMILY_TOL, family_code, solve_closed_pose
 from .exact import MAX_SOL, solve_pose_exact
+from .labels import labels_into
 from .sampling import solve_pose_sampling
 
 
@@ -48,6 +49,7 @@ def _alloc(m):
         np.full((m, MAX_SOL, 6), np.nan),
         np.full((m, MAX_SOL), np.nan),
         np.full((m, MAX_SOL), -1, dtype=np.int8),
+        np.zeros((m, MAX_SOL, 4), dtype=np.int8),
         np.zeros(m, dtype=np.int64),
         np.zeros(m, dtype=np.bool_),
         np.zeros(m, dtype=np.int8),
@@ -55,35 +57,77 @@ def _alloc(m):
 
 
 @njit(cache=True)
-def solve_batch(Ts, table, closed, sampling, n):
-    """``(m, 4, 4)`` poses -> ``(Q (m, 32, 6), R (m, 32), C (m, 32) int8, count, infinite, family)``.
-
-    ``family`` is the family code of the poses solved in closed form, 0 for the others.
-    """
-    Q, R, C, cnt, inf, fam = _alloc(Ts.shape[0])
-    for k in range(Ts.shape[0]):
-        cnt[k], inf[k], fam[k] = solve_pose(Ts[k], table, closed, sampling, n, Q[k], R[k], C[k])
-    return Q, R, C, cnt, inf, fam
-
-
-@njit(cache=True, parallel=True)
-def solve_batch_parallel(Ts, table, closed, sampling, n):
-    """:func:`solve_batch` with the poses spread over numba's threads (bit-identical)."""
-    Q, R, C, cnt, inf, fam = _alloc(Ts.shape[0])
-    for k in prange(Ts.shape[0]):
-        c, i, f = solve_pose(Ts[k], table, closed, sampling, n, Q[k], R[k], C[k])
-        cnt[k] = c
-        inf[k] = i
-        fam[k] = f
-    return Q, R, C, cnt, inf, fam
+def _one(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
+    count, infinite, fam = solve_pose(TE, table, closed, sampling, n, Q, R, C)
+    if labels:
+        for i in range(count):
+            labels_into(Q[i], table, L[i], fr)
+    return count, infinite, fam
 
 
 @njit(cache=True)
-def compact_codes_into(C, cnt, c, start):
-    """The name codes of the rows found, pose after pose, into ``c[start:]`` (as :func:`.exact.compact_into`)."""
+def solve_batch(Ts, table, closed, sampling, n, labels):
+    """``(m, 4, 4)`` poses -> ``(Q (m, 32, 6), R (m, 32), C (m, 32) int8, L (m, 32, 4) int8,
+    count, infinite, family)``.
+
+    ``C`` holds name codes (-1: none), ``L`` the configuration labels (:mod:`.labels`, if
+    ``labels``), ``family`` the family code of the poses solved in closed form, 0 for the others.
+    """
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    fr = np.empty((7, 4, 4))
+    for k in range(Ts.shape[0]):
+        cnt[k], inf[k], fam[k] = _one(Ts[k], table, closed, sampling, n, labels, Q[k], R[k], C[k], L[k], fr)
+    return Q, R, C, L, cnt, inf, fam
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_parallel(Ts, table, closed, sampling, n, labels):
+    """:func:`solve_batch` with the poses spread over numba's threads (bit-identical)."""
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        fr = np.empty((7, 4, 4))
+        c, i, f = _one(Ts[k], table, closed, sampling, n, labels, Q[k], R[k], C[k], L[k], fr)
+        cnt[k] = c
+        inf[k] = i
+        fam[k] = f
+    return Q, R, C, L, cnt, inf, fam
+
+
+@njit(cache=True)
+def compact_rows(Q, R, C, L, cnt, q, r, c, lab, start):
+    """Copy the first ``cnt[k]`` rows of each pose's buffers, pose after pose, into
+    ``q``/``r``/``c``/``lab`` from row ``start`` (room for ``cnt.sum()`` rows); returns the row after the last."""
     j = start
     for k in range(cnt.shape[0]):
         for i in range(cnt[k]):
+            q[j, :] = Q[k, i]
+            r[j] = R[k, i]
             c[j] = C[k, i]
+            lab[j, :] = L[k, i]
             j += 1
     return j
+
+
+@njit(cache=True)
+def compact_all(Q, R, C, L, cnt):
+    """The rows found in a chunk's buffers as exact-size arrays ``(q, r, c, lab, offsets)``."""
+    m = cnt.shape[0]
+    offsets = np.zeros(m + 1, dtype=np.int64)
+    for k in range(m):
+        offsets[k + 1] = offsets[k] + cnt[k]
+    total = offsets[m]
+    q = np.empty((total, 6))
+    r = np.empty(total)
+    c = np.empty(total, dtype=np.int8)
+    lab = np.empty((total, 4), dtype=np.int8)
+    compact_rows(Q, R, C, L, cnt, q, r, c, lab, 0)
+    return q, r, c, lab, offsets
+
+
+@njit(cache=True)
+def solve_compact(Ts, table, closed, sampling, n):
+    """:func:`solve_batch` (with labels) then :func:`compact_all`, in one compiled call (the
+    single pose's path): ``(q, r, c, lab, offsets, infinite, family)``."""
+    Q, R, C, L, cnt, inf, fam = solve_batch(Ts, table, closed, sampling, n, True)
+    q, r, c, lab, offsets = compact_all(Q, R, C, L, cnt)
+    return q, r, c, lab, offsets, inf, fam

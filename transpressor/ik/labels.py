@@ -26,30 +26,36 @@ def _sign(x, tol):
 
 
 @njit(cache=True)
-def _labels_kernel(q, table):
+def labels_into(q, table, out, fr):
+    """Labels of one solution ``q`` (6,) into ``out`` (4,) int8; ``fr`` is a (7, 4, 4) work array."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     scale = a2 + d4 + a5
+    frames_into(q, table, fr, 4)
+    c1, s1 = np.cos(q[0]), np.sin(q[0])
+    p3x, p3y, p3z = fr[2, 0, 3], fr[2, 1, 3], fr[2, 2, 3] - d1
+    p5x, p5y, p5z = fr[4, 0, 3], fr[4, 1, 3], fr[4, 2, 3] - d1
+    rho5 = np.sqrt(p5x * p5x + p5y * p5y)
+    if rho5 <= 1e-9 * scale:
+        out[0] = 0
+        hx, hy = c1, s1  # arm plane direction when p5 is on the axis
+    else:
+        out[0] = 1 if c1 * p5x + s1 * p5y > 0 else -1
+        hx, hy = p5x / rho5, p5y / rho5
+    r3 = hx * p3x + hy * p3y
+    r5 = hx * p5x + hy * p5y
+    out[1] = _sign(r5 * p3z - p5z * r3, 1e-9 * scale * scale)
+    c3 = np.cos(q[2])
+    b = bracket(np.cos(q[1]), np.sin(q[1]), c3, np.sin(q[2]), np.cos(q[3]), np.sin(q[4]), a2, d4, a5)
+    out[2] = _sign(c3, SINGULAR_TOL)
+    out[3] = _sign(b, SINGULAR_TOL * scale * scale)
+
+
+@njit(cache=True)
+def _labels_kernel(q, table):
     out = np.zeros((q.shape[0], 4), dtype=np.int8)
     fr = np.empty((7, 4, 4))
     for n in range(q.shape[0]):
-        frames_into(q[n], table, fr, 4)
-        c1, s1 = np.cos(q[n, 0]), np.sin(q[n, 0])
-        p3x, p3y, p3z = fr[2, 0, 3], fr[2, 1, 3], fr[2, 2, 3] - d1
-        p5x, p5y, p5z = fr[4, 0, 3], fr[4, 1, 3], fr[4, 2, 3] - d1
-        rho5 = np.sqrt(p5x * p5x + p5y * p5y)
-        if rho5 <= 1e-9 * scale:
-            out[n, 0] = 0
-            hx, hy = c1, s1  # arm plane direction when p5 is on the axis
-        else:
-            out[n, 0] = 1 if c1 * p5x + s1 * p5y > 0 else -1
-            hx, hy = p5x / rho5, p5y / rho5
-        r3 = hx * p3x + hy * p3y
-        r5 = hx * p5x + hy * p5y
-        out[n, 1] = _sign(r5 * p3z - p5z * r3, 1e-9 * scale * scale)
-        c3 = np.cos(q[n, 2])
-        b = bracket(np.cos(q[n, 1]), np.sin(q[n, 1]), c3, np.sin(q[n, 2]), np.cos(q[n, 3]), np.sin(q[n, 4]), a2, d4, a5)
-        out[n, 2] = _sign(c3, SINGULAR_TOL)
-        out[n, 3] = _sign(b, SINGULAR_TOL * scale * scale)
+        labels_into(q[n], table, out[n], fr)
     return out
 
 

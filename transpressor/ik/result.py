@@ -184,6 +184,14 @@ class IKBatch(Sequence[IKResult]):
         self._method = method
         self._names = names if isinstance(names, ClosedNames) else dict(names or {})
 
+    @classmethod
+    def _trusted(cls, q, residuals, labels, offsets, infinite, poses, method: str, names) -> "IKBatch":
+        """A batch from arrays the batch solver made (right dtypes and shapes): no checks, no copies."""
+        self = cls.__new__(cls)
+        self._q, self._r, self._labels, self._offsets, self._infinite = q, residuals, labels, offsets, infinite
+        self._poses, self._method, self._names = poses, method, {} if names is None else names
+        return self
+
     # ----------------------------------------------------------------- arrays
     @property
     def q(self) -> np.ndarray:
