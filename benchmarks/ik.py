@@ -115,10 +115,11 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     Ts = robot.fk(rng.uniform(-np.pi, np.pi, (args.poses, 6)))
     sub = Ts[: args.oracle_poses]
-    # Warm up every compiled kernel (JIT or cache load) outside the timings.
+    # Warm up every compiled kernel (JIT or cache load), serial and parallel, outside the timings.
     for m in ("exact", "sampling"):
+        solve_arrays(robot.table, Ts[:200], m)
         solve_arrays(robot.table, Ts[:2], m)
-    robot.ik_batch(Ts[:2])
+    robot.ik_batch(Ts[:200])
     robot.ik(Ts[0])
 
     print(f"transpressor IK benchmark, {args.poses} random poses of the default robot (a2=3, d4=2, a5=1/2)")
@@ -126,7 +127,7 @@ def main() -> None:
     speed_table(robot, Ts, args.repeat, not args.no_cold)
     if args.oracle_poses <= 0:
         return
-    print("\ncompleteness (one run each; times include the results)")
+    print("\ncompleteness (one run each, default threads; times include the results)")
     oracle, t_oracle = _timed(lambda: [multistart_solutions(robot, T, starts=2000, seed=k) for k, T in enumerate(sub)])
     n_oracle = sum(len(o) for o in oracle)
     print(f"oracle: multi-start Newton, 2000 starts, {len(sub)} poses, {n_oracle} solutions, {t_oracle:.1f} s\n")

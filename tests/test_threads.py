@@ -72,3 +72,17 @@ def test_thread_counts_are_validated_and_capped():
     with pytest.raises(ValueError, match="threads"):
         ik_batch(ROBOT.table, ROBOT.fk(np.zeros(6))[None], threads=0)
     assert PARALLEL_MIN >= 1
+
+
+def test_robot_and_streaming_entry_points_take_threads(valid):
+    from transpressor import Transpressor
+
+    robot = Transpressor(a2=ROBOT.a2, d4=ROBOT.d4, a5=ROBOT.a5, d1=ROBOT.d1)
+    Ts = valid[:300]
+    one = robot.ik_batch(Ts, threads=1)
+    two = robot.ik_batch(Ts, threads=2)
+    np.testing.assert_array_equal(one.q, two.q)
+    streamed = list(robot.ik_iter(Ts, chunk=100, threads=2))
+    np.testing.assert_array_equal(np.concatenate([b.q for b in streamed]), one.q)
+    with pytest.raises(ValueError, match="threads"):
+        robot.ik_iter(Ts, threads=-2)
