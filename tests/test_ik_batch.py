@@ -117,7 +117,7 @@ def test_kernel_scratch_is_bounded_by_the_chunk(monkeypatch):
 
         return run
 
-    for name in ("solve_batch", "solve_batch_parallel", "solve_batch_exact", "solve_batch_exact_parallel"):
+    for name in ("solve_compact", "solve_batch_parallel", "solve_batch_exact", "solve_batch_exact_parallel"):
         monkeypatch.setattr(batch_module, name, spy(getattr(batch_module, name)))
     Ts = ROBOT.fk(random_q(333, 5))
     ik_batch(ROBOT.table, Ts, "exact", chunk=50)

@@ -1,6 +1,6 @@
 """Batch IK with memory proportional to the solutions found, and a streaming path.
 
-The compiled drivers (:func:`.drivers.solve_batch` for :func:`ik_batch`, every method per
+The compiled drivers (:func:`.drivers.solve_compact` for :func:`ik_batch`, every method per
 pose; :func:`.exact.solve_batch_exact` and :func:`.sampling.solve_batch_sampling` for
 :func:`solve_arrays`; each also as a ``prange`` twin on numba's threads, :mod:`.threads`)
 write into buffers of :data:`~.exact.MAX_SOL` = 32 rows per pose (room for any count: a 6R
@@ -19,7 +19,7 @@ import numpy as np
 
 from ..validation import pose_batch, real_array
 from .analytic import NAMES, family_codes, solve_analytic_pose
-from .drivers import compact_all, compact_rows, solve_batch, solve_batch_parallel, solve_compact
+from .drivers import compact_all, solve_batch_parallel, solve_compact
 from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
 from .result import ClosedNames, IKBatch
 from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
@@ -86,14 +86,15 @@ class _Rows:
         self.used = need
         return sl
 
-    def add_buffers(self, Q, R, cnt, done: int, C=None, L=None) -> None:
-        """Add the rows found in a chunk's 32-row buffers (with name codes ``C`` and labels
-        ``L`` when full), compacted straight into place."""
+    def add_buffers(self, Q, R, cnt, done: int) -> None:
+        """Add the rows found in a chunk's 32-row buffers (compacted straight into place)."""
         sl = self._reserve(int(cnt.sum()), done)
-        if self.codes is None:
-            compact_into(Q, R, cnt, self.q, self.r, sl.start)
-        else:
-            compact_rows(Q, R, C, L, cnt, self.q, self.r, self.codes, self.labels, sl.start)
+        compact_into(Q, R, cnt, self.q, self.r, sl.start)
+
+    def add(self, q, r, codes, labels, done: int) -> None:
+        """Add a chunk's compact rows with their name codes and labels."""
+        sl = self._reserve(len(q), done)
+        self.q[sl], self.r[sl], self.codes[sl], self.labels[sl] = q, r, codes, labels
 
     def _resize(self, cap: int) -> None:
         self.q.resize((cap, 6), refcheck=False)  # no views of these buffers outlive a method call
@@ -137,12 +138,14 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     return q, r, count, infinite
 
 
-def _driver(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
-    """One call of the compiled driver (:mod:`.drivers`) on ``(m, 4, 4)`` poses, on ``threads`` threads."""
+def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
+    """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
+    threads: ``(q, r, codes, labels, offsets, infinite, family)``, compact."""
     if not use_parallel(threads, len(Ts)):
-        return solve_batch(Ts, table, closed, sampling, n, True)
+        return solve_compact(Ts, table, closed, sampling, n)
     with parallel_launch(threads):
-        return solve_batch_parallel(Ts, table, closed, sampling, n, True)
+        Q, R, C, L, cnt, infinite, fam = solve_batch_parallel(Ts, table, closed, sampling, n)
+    return (*compact_all(Q, R, C, L, cnt), infinite, fam)
 
 
 def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
@@ -176,12 +179,8 @@ def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chun
             solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
     closed = method in ("auto", "analytic")
     sampling = method == "sampling"
-    if N <= chunk and not use_parallel(threads, N):  # every single call: one compiled call, exact-size outputs
-        q, r, codes, labels, offsets, infinite, fam = solve_compact(Ts, table, closed, sampling, int(n))
-        in_closed = fam != 0
-    elif N <= chunk:
-        Q, R, C, L, _cnt, infinite, fam = _driver(table, Ts, closed, sampling, int(n), threads)
-        q, r, codes, labels, offsets = compact_all(Q, R, C, L, _cnt)
+    if N <= chunk:  # every single call: one compiled call, exact-size outputs
+        q, r, codes, labels, offsets, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
         in_closed = fam != 0
     else:
         rows = _Rows(N)
@@ -190,11 +189,10 @@ def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chun
         in_closed = np.zeros(N, dtype=bool)
         for s in range(0, N, chunk):
             e = min(s + chunk, N)
-            Q, R, C, L, cnt, infinite[s:e], fam = _driver(table, Ts[s:e], closed, sampling, int(n), threads)
-            rows.add_buffers(Q, R, cnt, e, C, L)
-            del Q, R, C, L  # free the chunk's scratch
+            qc, rc, cc, lc, oc, infinite[s:e], fam = _solve_chunk(table, Ts[s:e], closed, sampling, int(n), threads)
+            rows.add(qc, rc, cc, lc, e)
             in_closed[s:e] = fam != 0
-            offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
+            offsets[s + 1 : e + 1] = offsets[s] + oc[1:]
         q, r, labels, codes = rows.finish()
     names = ClosedNames(codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
     if N == 1:  # a slice of the one pose is as contiguous as a copy of it

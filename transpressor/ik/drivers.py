@@ -24,8 +24,10 @@ from .sampling import solve_pose_sampling
 
 
 @njit(cache=True)
-def solve_pose(TE, table, closed, sampling, n, Q, R, C):
-    """One pose into ``Q``/``R``/``C`` (name codes, -1: none); returns ``(count, infinite, family)``."""
+def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
+    """One pose into ``Q``/``R``/``C`` (name codes, -1: none) and its labels into ``L`` (if
+    ``labels``); returns ``(count, infinite, family)``. ``fr`` is a (7, 4, 4) work array."""
+    fam = 0
     if closed:
         fam = family_code(TE, FAMILY_TOL)
         if fam != 0:
@@ -33,14 +35,18 @@ def solve_pose(TE, table, closed, sampling, n, Q, R, C):
             # the closed forms would overflow on absurd positions (|p_E| ~ 1e160).
             reach = table[1, 1] + table[3, 0] + table[4, 1]
             dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - table[0, 0]) ** 2)
-            if dist <= reach * (1 + 1e-9):
-                cnt, inf = solve_closed_pose(TE, table, fam, Q, R, C)
-                return cnt, inf, fam
-    if sampling:
-        cnt, inf = solve_pose_sampling(TE, table, n, Q, R)
+            if dist > reach * (1 + 1e-9):
+                fam = 0
+    if fam != 0:
+        count, infinite = solve_closed_pose(TE, table, fam, Q, R, C)
+    elif sampling:
+        count, infinite = solve_pose_sampling(TE, table, n, Q, R)
     else:
-        cnt, inf = solve_pose_exact(TE, table, Q, R)
-    return cnt, inf, 0
+        count, infinite = solve_pose_exact(TE, table, Q, R)
+    if labels:
+        for i in range(count):
+            labels_into(Q[i], table, L[i], fr)
+    return count, infinite, fam
 
 
 @njit(cache=True)
@@ -57,60 +63,9 @@ def _alloc(m):
 
 
 @njit(cache=True)
-def _one(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
-    count, infinite, fam = solve_pose(TE, table, closed, sampling, n, Q, R, C)
-    if labels:
-        for i in range(count):
-            labels_into(Q[i], table, L[i], fr)
-    return count, infinite, fam
-
-
-@njit(cache=True)
-def solve_batch(Ts, table, closed, sampling, n, labels):
-    """``(m, 4, 4)`` poses -> ``(Q (m, 32, 6), R (m, 32), C (m, 32) int8, L (m, 32, 4) int8,
-    count, infinite, family)``.
-
-    ``C`` holds name codes (-1: none), ``L`` the configuration labels (:mod:`.labels`, if
-    ``labels``), ``family`` the family code of the poses solved in closed form, 0 for the others.
-    """
-    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
-    fr = np.empty((7, 4, 4))
-    for k in range(Ts.shape[0]):
-        cnt[k], inf[k], fam[k] = _one(Ts[k], table, closed, sampling, n, labels, Q[k], R[k], C[k], L[k], fr)
-    return Q, R, C, L, cnt, inf, fam
-
-
-@njit(cache=True, parallel=True)
-def solve_batch_parallel(Ts, table, closed, sampling, n, labels):
-    """:func:`solve_batch` with the poses spread over numba's threads (bit-identical)."""
-    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
-    for k in prange(Ts.shape[0]):
-        fr = np.empty((7, 4, 4))
-        c, i, f = _one(Ts[k], table, closed, sampling, n, labels, Q[k], R[k], C[k], L[k], fr)
-        cnt[k] = c
-        inf[k] = i
-        fam[k] = f
-    return Q, R, C, L, cnt, inf, fam
-
-
-@njit(cache=True)
-def compact_rows(Q, R, C, L, cnt, q, r, c, lab, start):
-    """Copy the first ``cnt[k]`` rows of each pose's buffers, pose after pose, into
-    ``q``/``r``/``c``/``lab`` from row ``start`` (room for ``cnt.sum()`` rows); returns the row after the last."""
-    j = start
-    for k in range(cnt.shape[0]):
-        for i in range(cnt[k]):
-            q[j, :] = Q[k, i]
-            r[j] = R[k, i]
-            c[j] = C[k, i]
-            lab[j, :] = L[k, i]
-            j += 1
-    return j
-
-
-@njit(cache=True)
 def compact_all(Q, R, C, L, cnt):
-    """The rows found in a chunk's buffers as exact-size arrays ``(q, r, c, lab, offsets)``."""
+    """The rows found in a chunk's 32-row buffers, pose after pose, as exact-size arrays
+    ``(q, r, c, lab, offsets)``."""
     m = cnt.shape[0]
     offsets = np.zeros(m + 1, dtype=np.int64)
     for k in range(m):
@@ -120,14 +75,45 @@ def compact_all(Q, R, C, L, cnt):
     r = np.empty(total)
     c = np.empty(total, dtype=np.int8)
     lab = np.empty((total, 4), dtype=np.int8)
-    compact_rows(Q, R, C, L, cnt, q, r, c, lab, 0)
+    j = 0
+    for k in range(m):
+        for i in range(cnt[k]):
+            q[j, :] = Q[k, i]
+            r[j] = R[k, i]
+            c[j] = C[k, i]
+            lab[j, :] = L[k, i]
+            j += 1
     return q, r, c, lab, offsets
 
 
 @njit(cache=True)
 def solve_compact(Ts, table, closed, sampling, n):
-    """:func:`solve_batch` (with labels) then :func:`compact_all`, in one compiled call (the
-    single pose's path): ``(q, r, c, lab, offsets, infinite, family)``."""
-    Q, R, C, L, cnt, inf, fam = solve_batch(Ts, table, closed, sampling, n, True)
+    """``(m, 4, 4)`` poses -> ``(q, r, c, lab, offsets, infinite, family)``, compact.
+
+    ``q`` ``(total, 6)``, ``r`` residuals, ``c`` name codes (into
+    :data:`.analytic.NAMES`, -1: none), ``lab`` labels (:mod:`.labels`), pose ``k``'s rows
+    ``offsets[k]:offsets[k + 1]``; ``family`` is the family code of the poses solved in
+    closed form, 0 for the others. One compiled call, with as few nested kernels as possible:
+    numba re-optimises everything a kernel calls once per level, so levels cost cold start.
+    """
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    fr = np.empty((7, 4, 4))
+    for k in range(Ts.shape[0]):
+        cnt[k], inf[k], fam[k] = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
     q, r, c, lab, offsets = compact_all(Q, R, C, L, cnt)
     return q, r, c, lab, offsets, inf, fam
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_parallel(Ts, table, closed, sampling, n):
+    """The buffers of :func:`solve_compact` before compaction, ``(Q (m, 32, 6), R (m, 32),
+    C (m, 32), L (m, 32, 4), count, infinite, family)``, the poses spread over numba's
+    threads (bit-identical: each pose runs the same serial code into its own rows)."""
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        fr = np.empty((7, 4, 4))
+        c, i, f = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+        cnt[k] = c
+        inf[k] = i
+        fam[k] = f
+    return Q, R, C, L, cnt, inf, fam
