@@ -1,6 +1,8 @@
 """Batch IK with memory proportional to the solutions found, and a streaming path.
 
-The compiled drivers (:func:`.exact.solve_batch_exact`, :func:`.sampling.solve_batch_sampling`)
+The compiled drivers (:func:`.drivers.solve_compact` for :func:`ik_batch`, every method per
+pose; :func:`.exact.solve_batch_exact` and :func:`.sampling.solve_batch_sampling` for
+:func:`solve_arrays`; each also as a ``prange`` twin on numba's threads, :mod:`.threads`)
 write into buffers of :data:`~.exact.MAX_SOL` = 32 rows per pose (room for any count: a 6R
 arm has at most 16 isolated solutions; random poses of the Transpressor have 8 on average).
 They are fed :data:`CHUNK` poses at a time and only the rows found are kept, so that
@@ -11,17 +13,17 @@ per pose (:class:`~.result.IKBatch`) instead of 1.8 KB per pose in buffers.
 from __future__ import annotations
 
 import numbers
-import sys
 from collections.abc import Iterable, Iterator
 
 import numpy as np
 
 from ..validation import pose_batch, real_array
-from .analytic import family_codes, solve_analytic_pose
-from .exact import compact_into, solve_batch_exact
-from .labels import configuration_labels
-from .result import IKBatch
-from .sampling import solve_batch_sampling
+from .analytic import NAMES, family_codes, solve_analytic_pose
+from .drivers import compact_all, solve_batch_parallel, solve_compact
+from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
+from .result import ClosedNames, IKBatch
+from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
+from .threads import parallel_launch, resolve_threads, use_parallel
 
 METHODS = ("auto", "exact", "analytic", "sampling")
 CHUNK = 8192  # poses per kernel call: 8192 x 32 rows x 7 floats = 14.7 MB of scratch
@@ -43,19 +45,18 @@ def _check_table(table) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int):
-    """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``."""
-    if method == "exact":
-        return solve_batch_exact(np.ascontiguousarray(Ts), table)
-    return solve_batch_sampling(np.ascontiguousarray(Ts), table, int(n))
+def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int, threads: int = 1):
+    """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``.
 
-
-def _compact(Q, R, cnt):
-    """The rows found in the 32-row buffers, pose after pose."""
-    total = int(cnt.sum())
-    q, r = np.empty((total, 6)), np.empty(total)
-    compact_into(Q, R, cnt, q, r, 0)
-    return q, r
+    On ``threads`` threads (:mod:`.threads`); the parallel drivers give the same bits.
+    """
+    Ts = np.ascontiguousarray(Ts)
+    if not use_parallel(threads, len(Ts)):
+        return solve_batch_exact(Ts, table) if method == "exact" else solve_batch_sampling(Ts, table, int(n))
+    with parallel_launch(threads):
+        if method == "exact":
+            return solve_batch_exact_parallel(Ts, table)
+        return solve_batch_sampling_parallel(Ts, table, int(n))
 
 
 class _Rows:
@@ -66,12 +67,14 @@ class _Rows:
     rate of solutions per pose seen so far, so a copying allocator grows only a few times.
     """
 
-    def __init__(self, n_poses: int, labels: bool = True) -> None:
+    def __init__(self, n_poses: int, full: bool = True) -> None:
         self.n_poses = n_poses
         self.used = 0
         self.q = np.empty((0, 6))
         self.r = np.empty(0)
-        self.labels = np.empty((0, 4), dtype=np.int8) if labels else None
+        # labels and closed-form name codes (ik_batch), or only q and residuals (solve_arrays)
+        self.labels = np.empty((0, 4), dtype=np.int8) if full else None
+        self.codes = np.empty(0, dtype=np.int8) if full else None
 
     def _reserve(self, rows: int, done: int) -> slice:
         """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
@@ -83,31 +86,31 @@ class _Rows:
         self.used = need
         return sl
 
-    def add_buffers(self, Q, R, cnt, done: int) -> slice:
+    def add_buffers(self, Q, R, cnt, done: int) -> None:
         """Add the rows found in a chunk's 32-row buffers (compacted straight into place)."""
         sl = self._reserve(int(cnt.sum()), done)
         compact_into(Q, R, cnt, self.q, self.r, sl.start)
-        return sl
 
-    def add(self, q, r, done: int) -> slice:
-        """Add compact rows."""
+    def add(self, q, r, codes, labels, done: int) -> None:
+        """Add a chunk's compact rows with their name codes and labels."""
         sl = self._reserve(len(q), done)
-        self.q[sl], self.r[sl] = q, r
-        return sl
+        self.q[sl], self.r[sl], self.codes[sl], self.labels[sl] = q, r, codes, labels
 
     def _resize(self, cap: int) -> None:
         self.q.resize((cap, 6), refcheck=False)  # no views of these buffers outlive a method call
         self.r.resize(cap, refcheck=False)
         if self.labels is not None:
             self.labels.resize((cap, 4), refcheck=False)
+        if self.codes is not None:
+            self.codes.resize(cap, refcheck=False)
 
-    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         if len(self.q) != self.used:
             self._resize(self.used)
-        return self.q, self.r, self.labels
+        return self.q, self.r, self.labels, self.codes
 
 
-def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK):
+def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: int = 50, chunk: int = CHUNK, threads=None):
     """Raw batch solve of validated ``(N, 4, 4)`` poses, compact, without result objects.
 
     Returns ``(q, residuals, count, infinite)``: ``q`` ``(count.sum(), 6)`` holds the
@@ -116,95 +119,91 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     ``count`` ``(N,)`` int64; ``infinite`` ``(N,)`` bool. (Before the batch layer it returned
     the kernel's ``(N, 32, 6)`` buffers; only the first two entries changed.) Poses are
     validated like every pose input (:func:`transpressor.validation.pose_batch`: a
-    ``ValueError`` names ``Ts``), rotations projected onto SO(3).
+    ``ValueError`` names ``Ts``), rotations projected onto SO(3). ``threads`` (default
+    ``None``: all cores) spreads the poses over numba's threads, same results.
     """
     _check_args(method, n, chunk, ("exact", "sampling"))
+    threads = resolve_threads(threads)
     table = _check_table(table)
     Ts = pose_batch(Ts, "Ts", allow_single=False)[0]
     N = len(Ts)
-    rows = _Rows(N, labels=False)
+    rows = _Rows(N, full=False)
     count = np.zeros(N, dtype=np.int64)
     infinite = np.zeros(N, dtype=bool)
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
-        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n)
+        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n, threads)
         rows.add_buffers(Q, R, count[s:e], e)
-    q, r, _ = rows.finish()
+    q, r, _, _ = rows.finish()
     return q, r, count, infinite
 
 
-def _merge_chunk(table, T4, fam, numeric, n, first, names):
-    """Compact rows of a chunk ``(m, 4, 4)`` with closed forms where ``fam != 0``, the kernel elsewhere."""
-    rest = np.flatnonzero(fam == 0)
-    cnt = np.zeros(len(T4), dtype=np.int64)
-    inf = np.zeros(len(T4), dtype=bool)
-    if rest.size:
-        Q, R, cnt[rest], inf[rest] = _kernel(table, T4[rest], numeric, n)
-        qn, rn = _compact(Q, R, cnt[rest])
-    found = {}
-    for i in np.flatnonzero(fam):
-        qa, ra, nm, inf[i] = solve_analytic_pose(table, T4[i])
-        cnt[i] = len(qa)
-        found[i] = qa, ra
-        names[first + int(i)] = tuple(sys.intern(s) for s in nm)  # a few distinct strings, shared
-    offs = np.concatenate([[0], np.cumsum(cnt)])
-    q = np.empty((offs[-1], 6))
-    r = np.empty(offs[-1])
-    if rest.size:
-        within = np.arange(len(qn)) - np.repeat(np.cumsum(cnt[rest]) - cnt[rest], cnt[rest])
-        dest = np.repeat(offs[rest], cnt[rest]) + within
-        q[dest], r[dest] = qn, rn
-    for i, (qa, ra) in found.items():
-        q[offs[i] : offs[i + 1]], r[offs[i] : offs[i + 1]] = qa, ra
-    return q, r, cnt, inf
+def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
+    """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
+    threads: ``(q, r, codes, labels, offsets, infinite, family)``, compact."""
+    if not use_parallel(threads, len(Ts)):
+        return solve_compact(Ts, table, closed, sampling, n)
+    with parallel_launch(threads):
+        Q, R, C, L, cnt, infinite, fam = solve_batch_parallel(Ts, table, closed, sampling, n)
+    return (*compact_all(Q, R, C, L, cnt), infinite, fam)
 
 
-def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T") -> IKBatch:
+def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
     """All IK solutions of each pose in ``T`` (``(N, 4, 4)``, or ``(4, 4)`` for one pose).
 
     Methods as in :mod:`transpressor.ik`. The poses are validated first (``ValueError``
     naming ``name[k]`` for the first bad one), then solved ``chunk`` at a time; the result
     is an :class:`~.result.IKBatch` (a sequence of :class:`~.result.IKResult`).
+    ``threads`` (default ``None``: all cores) spreads the poses over numba's threads
+    (:mod:`.threads`); the results are the same bits for any count.
     """
     _check_args(method, n, chunk)
+    threads = resolve_threads(threads)
     table = _check_table(table)
     Ts, _single = pose_batch(T, name)
+    return solve_validated(table, Ts, method, n, chunk, threads)
+
+
+def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chunk: int, threads: int) -> IKBatch:
+    """:func:`ik_batch` on poses and a table already validated by it (``Ts`` from
+    :func:`~transpressor.validation.pose_batch`, ``table`` a robot's), ``threads`` resolved.
+
+    The one solve path of the package: :meth:`Transpressor.ik <transpressor.Transpressor.ik>`
+    calls it with ``N = 1`` after validating its one pose, to skip validating it twice.
+    """
+    _check_args(method, n, chunk)
     N = len(Ts)
-    fam = family_codes(Ts) if method in ("auto", "analytic") else np.zeros(N, dtype=np.int8)
-    if method == "analytic" and not fam.all():
-        solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
-    # p_E beyond the reach a2 + d4 + a5 of the shoulder (0, 0, d1) has no solution; the closed
-    # forms would overflow on absurd positions (|p_E| ~ 1e160), so those go to the kernel.
-    reach = table[1, 1] + table[3, 0] + table[4, 1]
-    with np.errstate(over="ignore"):  # |p_E| ~ 1e160 squares to inf: far, as it should be
-        far = np.linalg.norm(Ts[:, :3, 3] - [0.0, 0.0, table[0, 0]], axis=1) > reach * (1 + 1e-9)
-    fam[far] = 0
+    if method == "analytic":
+        fam = family_codes(Ts)
+        if not fam.all():
+            solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
+    closed = method in ("auto", "analytic")
+    sampling = method == "sampling"
+    if N <= chunk:  # every single call: one compiled call, exact-size outputs
+        q, r, codes, labels, offsets, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
+        in_closed = fam != 0
+    else:
+        rows = _Rows(N)
+        offsets = np.zeros(N + 1, dtype=np.int64)
+        infinite = np.zeros(N, dtype=bool)
+        in_closed = np.zeros(N, dtype=bool)
+        for s in range(0, N, chunk):
+            e = min(s + chunk, N)
+            qc, rc, cc, lc, oc, infinite[s:e], fam = _solve_chunk(table, Ts[s:e], closed, sampling, int(n), threads)
+            rows.add(qc, rc, cc, lc, e)
+            in_closed[s:e] = fam != 0
+            offsets[s + 1 : e + 1] = offsets[s] + oc[1:]
+        q, r, labels, codes = rows.finish()
+    names = ClosedNames(codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
+    if N == 1:  # a slice of the one pose is as contiguous as a copy of it
+        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names)
     poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
-    del Ts
-    numeric = "sampling" if method == "sampling" else "exact"
-    rows = _Rows(N)
-    offsets = np.zeros(N + 1, dtype=np.int64)
-    infinite = np.zeros(N, dtype=bool)
-    names: dict[int, tuple[str, ...]] = {}
-    T4 = np.zeros((min(chunk, N), 4, 4))
-    T4[:, 3, 3] = 1.0
-    for s in range(0, N, chunk):
-        e = min(s + chunk, N)
-        T4[: e - s, :3] = poses[s:e]
-        if fam[s:e].any():
-            q, r, cnt, infinite[s:e] = _merge_chunk(table, T4[: e - s], fam[s:e], numeric, n, s, names)
-            rows_found = rows.add(q, r, e)
-        else:
-            Q, R, cnt, infinite[s:e] = _kernel(table, T4[: e - s], numeric, n)
-            rows_found = rows.add_buffers(Q, R, cnt, e)
-            del Q, R  # free the chunk's scratch before the labels are computed
-        offsets[s + 1 : e + 1] = offsets[s] + np.cumsum(cnt)
-        rows.labels[rows_found] = configuration_labels(rows.q[rows_found], table)
-    q, r, labels = rows.finish()
-    return IKBatch(q, r, labels, offsets, infinite, poses, numeric, names)
+    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
 
 
-def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, solve=None) -> Iterator[IKBatch]:
+def ik_iter(
+    table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int = CHUNK, solve=None, threads=None
+) -> Iterator[IKBatch]:
     """Stream the IK solutions of many poses, one :class:`~.result.IKBatch` per chunk.
 
     ``Ts`` is either a numpy array of poses, ``(N, 4, 4)`` (or ``(4, 4)``), solved and
@@ -213,12 +212,14 @@ def ik_iter(table: np.ndarray, Ts, method: str = "auto", n: int = 50, chunk: int
     Only the current chunk and its batch are held in memory. Each chunk is validated when
     it is reached: a bad pose raises ``ValueError`` naming it as ``Ts[start:stop][k]``
     (array) or ``Ts chunk j[k]`` (iterable), after the batches before it were yielded.
+    ``threads`` as in :func:`ik_batch` (each chunk uses them).
     """
     _check_args(method, n, chunk)
+    resolve_threads(threads)  # a bad count raises now, not at the first chunk
     if solve is None:  # a robot with a tool, base or limits passes its own batch solve
 
         def solve(part, name):
-            return ik_batch(table, part, method, n, chunk, name)
+            return ik_batch(table, part, method, n, chunk, name, threads)
 
     if isinstance(Ts, np.ndarray):
         if Ts.ndim not in (2, 3) or Ts.shape[-2:] != (4, 4):

@@ -1,0 +1,119 @@
+"""The compiled batch driver of :func:`.batch.ik_batch`: every method, per pose, in one loop.
+
+With ``closed`` (methods ``"auto"`` and ``"analytic"``) each pose is classified in compiled
+code (:func:`.analytic.family_code`); poses of the paper's two families within reach get the
+closed form (:func:`.analytic.solve_closed_pose`, with the paper's configuration names as
+codes), every other pose the exact solver (or the sampling baseline). The closed forms stay
+the solver of the family poses because the tangency polynomial degenerates there (double
+roots for vertical ``z_E``, ``S`` through the axis at ``rho_E = a5``, continua), where the
+closed form is complete by construction and gives the names; compiled, it costs less than
+the exact solver. Serial and parallel (``prange``) drivers run the same per-pose code, so
+their results are the same bits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from .._jit import njit
+from .analytic import FAMILY_TOL, family_code, solve_closed_pose
+from .exact import MAX_SOL, solve_pose_exact
+from .labels import labels_into
+from .sampling import solve_pose_sampling
+
+
+@njit(cache=True)
+def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
+    """One pose into ``Q``/``R``/``C`` (name codes, -1: none) and its labels into ``L`` (if
+    ``labels``); returns ``(count, infinite, family)``. ``fr`` is a (7, 4, 4) work array."""
+    fam = 0
+    if closed:
+        fam = family_code(TE, FAMILY_TOL)
+        if fam != 0:
+            # p_E beyond the reach a2 + d4 + a5 of the shoulder (0, 0, d1) has no solution;
+            # the closed forms would overflow on absurd positions (|p_E| ~ 1e160).
+            reach = table[1, 1] + table[3, 0] + table[4, 1]
+            dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - table[0, 0]) ** 2)
+            if dist > reach * (1 + 1e-9):
+                fam = 0
+    if fam != 0:
+        count, infinite = solve_closed_pose(TE, table, fam, Q, R, C)
+    elif sampling:
+        count, infinite = solve_pose_sampling(TE, table, n, Q, R)
+    else:
+        count, infinite = solve_pose_exact(TE, table, Q, R)
+    if labels:
+        for i in range(count):
+            labels_into(Q[i], table, L[i], fr)
+    return count, infinite, fam
+
+
+@njit(cache=True)
+def _alloc(m):
+    return (
+        np.full((m, MAX_SOL, 6), np.nan),
+        np.full((m, MAX_SOL), np.nan),
+        np.full((m, MAX_SOL), -1, dtype=np.int8),
+        np.zeros((m, MAX_SOL, 4), dtype=np.int8),
+        np.zeros(m, dtype=np.int64),
+        np.zeros(m, dtype=np.bool_),
+        np.zeros(m, dtype=np.int8),
+    )
+
+
+@njit(cache=True)
+def compact_all(Q, R, C, L, cnt):
+    """The rows found in a chunk's 32-row buffers, pose after pose, as exact-size arrays
+    ``(q, r, c, lab, offsets)``."""
+    m = cnt.shape[0]
+    offsets = np.zeros(m + 1, dtype=np.int64)
+    for k in range(m):
+        offsets[k + 1] = offsets[k] + cnt[k]
+    total = offsets[m]
+    q = np.empty((total, 6))
+    r = np.empty(total)
+    c = np.empty(total, dtype=np.int8)
+    lab = np.empty((total, 4), dtype=np.int8)
+    j = 0
+    for k in range(m):
+        for i in range(cnt[k]):
+            q[j, :] = Q[k, i]
+            r[j] = R[k, i]
+            c[j] = C[k, i]
+            lab[j, :] = L[k, i]
+            j += 1
+    return q, r, c, lab, offsets
+
+
+@njit(cache=True)
+def solve_compact(Ts, table, closed, sampling, n):
+    """``(m, 4, 4)`` poses -> ``(q, r, c, lab, offsets, infinite, family)``, compact.
+
+    ``q`` ``(total, 6)``, ``r`` residuals, ``c`` name codes (into
+    :data:`.analytic.NAMES`, -1: none), ``lab`` labels (:mod:`.labels`), pose ``k``'s rows
+    ``offsets[k]:offsets[k + 1]``; ``family`` is the family code of the poses solved in
+    closed form, 0 for the others. One compiled call, with as few nested kernels as possible:
+    numba re-optimises everything a kernel calls once per level, so levels cost cold start.
+    """
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    fr = np.empty((7, 4, 4))
+    for k in range(Ts.shape[0]):
+        cnt[k], inf[k], fam[k] = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+    q, r, c, lab, offsets = compact_all(Q, R, C, L, cnt)
+    return q, r, c, lab, offsets, inf, fam
+
+
+@njit(cache=True, parallel=True)
+def solve_batch_parallel(Ts, table, closed, sampling, n):
+    """The buffers of :func:`solve_compact` before compaction, ``(Q (m, 32, 6), R (m, 32),
+    C (m, 32), L (m, 32, 4), count, infinite, family)``, the poses spread over numba's
+    threads (bit-identical: each pose runs the same serial code into its own rows)."""
+    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    for k in prange(Ts.shape[0]):
+        fr = np.empty((7, 4, 4))
+        c, i, f = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+        cnt[k] = c
+        inf[k] = i
+        fam[k] = f
+    return Q, R, C, L, cnt, inf, fam
