@@ -170,19 +170,24 @@
     }
   }
 
+  // Replace the solutions by a playback scene (a certified path or a plan) and frame it.
+  function enterPlayback(res) {
+    stopPath();
+    viewer.handle_command({ type: "delete", path: "/meshcat/path" });
+    TV.setVisible(viewer, "/meshcat/ik", false);
+    TV.load(viewer, res.commands);
+    TV.fitCamera(viewer, res.path.camera);
+    labels.set([]);
+    $("path-box").hidden = false;
+  }
+
   function playPath(i, j) {
     var token = state.token;
     message("loading the path\u2026", true);
     getJSON("/api/path?" + state.query + "&i=" + i + "&j=" + j + "&full=1").then(function (res) {
       if (token !== state.token) return;
       message("");
-      stopPath();
-      viewer.handle_command({ type: "delete", path: "/meshcat/path" });
-      TV.setVisible(viewer, "/meshcat/ik", false);
-      TV.load(viewer, res.commands);
-      TV.fitCamera(viewer, res.path.camera);
-      labels.set([]);
-      $("path-box").hidden = false;
+      enterPlayback(res);
       $("path-title").textContent = "IKS " + i + " \u2192 " + j + ": " + res.reason + " (looping; ghosts at both ends)";
       state.player = new TV.Player(viewer, res.path, $("detj-plot"), $("detj-readout"));
       state.player.start();
@@ -219,13 +224,7 @@
     getJSON("/api/plan?" + parts.join("&")).then(function (res) {
       if (token !== state.token) return;
       if (!res.feasible) { planInfo("no plan: " + res.reason + "\n" + res.summary, true); return; }
-      stopPath();
-      viewer.handle_command({ type: "delete", path: "/meshcat/path" });
-      TV.setVisible(viewer, "/meshcat/ik", false);
-      TV.load(viewer, res.commands);
-      TV.fitCamera(viewer, res.path.camera);
-      labels.set([]);
-      $("path-box").hidden = false;
+      enterPlayback(res);
       state.player = TV.playPlan(viewer, res.path, $("path-title"), $("plan-segments"), $("detj-plot"), $("detj-readout"));
       planInfo(res.reason + "; follow steps " + (res.steps === "certified" ? "certified where proven" : "sampled, not certified") +
                ", reconfigurations certified; plan certified: " + res.certified, false);
