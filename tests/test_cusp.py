@@ -144,7 +144,7 @@ def test_near_singular_iks_are_reported_and_never_joined():
     assert rep["singular"] == list(range(len(Q))) and rep["aspects"] == {}
     assert all(s["aspect"] is None and s["signs"][0] == 0 for s in rep["solutions"])
     for p in rep["pairs"]:
-        assert p["kind"] == "singular_end" and p["status"] == "impossible" and "singular" in p["reason"]
+        assert p["kind"] == "singular_end" and p["status"] == "not_found" and "near-singular" in p["reason"]
     assert "near-singular" in format_report(rep)
 
 

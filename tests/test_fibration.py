@@ -195,11 +195,13 @@ def test_cross_class_pairs_are_impossible_with_the_factor_that_changes_sign():
                 assert p.status == "impossible" and "factor B" in p.reason
 
 
-def test_singular_end_is_refused():
+def test_near_singular_end_is_not_decided_never_called_impossible():
+    # c3 = 6e-17 is not 0: a path may exist, but the end's aspect is below the resolution, so no
+    # verdict; "impossible" is kept for an exact zero of det J at an end
     r = Transpressor()
-    q0 = np.array([0.1, 0.5, np.pi / 2, 0.2, 0.4, 0.0])  # c3 = 6e-17
+    q0 = np.array([0.1, 0.5, np.pi / 2, 0.2, 0.4, 0.0])
     p = find_path(r, q0, q0 + 0.1)
-    assert p.status == "impossible" and "singular" in p.reason
+    assert p.status == "not_found" and "near-singular" in p.reason and p.certificate is None
 
 
 @pytest.mark.parametrize(

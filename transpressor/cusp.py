@@ -224,7 +224,7 @@ def format_report(rep: dict) -> str:
         + (f" (c3 only: {by['c3']}, B only: {by['B']}, both: {both})" if cross else "")
     )
     if s["singular_end"]:
-        lines.append(f"pairs with a near-singular end: {s['singular_end']}, impossible: an end point is singular")
+        lines.append(f"pairs with a near-singular end: {s['singular_end']}, not decided (the end's aspect is below the resolution)")
     return "\n".join(lines)
 
 

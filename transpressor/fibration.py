@@ -275,6 +275,7 @@ def fibre_curve(robot: Transpressor, q0, q1, route: BaseRoute, sign_b: int, n: i
     q[:, 5] = q0[5] + t * wrap(q1[5] - q0[5])
     q[0] = q0
     lift = q1 + TWO_PI * np.round((q[-1] - q1) / TWO_PI)
-    assert np.abs(q[-1] - lift).max() < 1e-9, "the fibre curve must end at a lift of q_to"
+    if np.abs(q[-1] - lift).max() >= 1e-9:  # rounding of huge lifts: find_path builds at wrapped ends
+        return None
     q[-1] = lift  # exactly
     return FibreCurve(t, q, np.searchsorted(t, kinks), route, float(np.hypot(X, Y).min()))

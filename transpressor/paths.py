@@ -19,6 +19,7 @@ from .limits import as_limits, path_within_limits
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 from .validation import joint_vector
+from .dh import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -124,6 +125,26 @@ def _worth_certifying(robot: Transpressor, q0: np.ndarray, q1: np.ndarray) -> bo
     return bool(np.mean(np.abs(d) < 1e-4 * robot.a2 * det_scale(robot)) <= 0.02)
 
 
+BIG_LIFT = 64 * np.pi  # beyond this |q_from| the constructions run at the wrapped start
+
+
+def _from_wrapped_start(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
+    """:func:`find_path` for a start with huge lifts: built from ``wrap(q0)`` (det J is 2 pi-periodic),
+    shifted back by the same whole turns, and certified again as it is returned (rounding at
+    ``|q| ~ 1e15`` can defeat that certificate: then ``"not_found"``, saying so)."""
+    shift = q0 - wrap_angle(q0)
+    box = None if limits is None else as_limits(limits) - shift[:, None]
+    inner = find_path(robot, q0 - shift, wrap_angle(q1), limits=box)
+    if inner.status != "certified":
+        return inner
+    W = np.asarray(inner.certificate.waypoints) + shift
+    W[0] = q0
+    cert = certify_path(robot, W)
+    if not cert.certified:
+        return PathResult("not_found", f"a path built at the wrapped start lost its certificate to rounding at |q| ~ {np.max(np.abs(q0)):.1e}")
+    return dataclasses.replace(inner, certificate=cert, reason=inner.reason + " (built at the wrapped start, shifted back by whole turns)")
+
+
 def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     """A certified singularity-free path from ``q_from`` to (a ``2 pi`` lift of) ``q_to``.
 
@@ -155,7 +176,13 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
         raise ValueError(JOINT_MAP_REFUSAL)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
-        return PathResult("impossible", "an end point is singular (a factor of det J is within tolerance of 0)")
+        c3, b = robot.det_factors(np.stack([q0, q1]))
+        if np.any(c3 == 0) or np.any(b == 0):  # det J = 0 at an end, exactly: no path avoids it
+            return PathResult("impossible", "an end point is singular (det J = 0 there)")
+        return PathResult("not_found", "an end point is near-singular (a factor of det J within SINGULAR_TOL of 0): "
+                                       "not decided (its aspect is not resolved at this precision)")
+    if np.max(np.abs(q0)) > BIG_LIFT:
+        return _from_wrapped_start(robot, q0, q1, limits)
     if c0[0] != c1[0]:
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
@@ -189,7 +216,7 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
         curve = fibre_curve(robot, q0, q1, route, c0[1])
         cert = None if curve is None else _certified_polyline(robot, curve)
         if cert is not None:
-            bound = "sampled" if route.rho_bound is None else f"proven >= {route.rho_bound:.3g}"
+            bound = "sampled" if route.rho_bound is None else f">= {route.rho_bound:.3g} (the route's bound, in floating point)"
             reason = (
                 f"fibre coordinates over a {len(route.corners) - 1}-leg base path, "
                 f"{len(cert.waypoints) - 1} segments; rho {bound}, sampled min {curve.rho_min_sampled:.3g}"
@@ -205,7 +232,7 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
             cert = None if curve is None else _certified_polyline(robot, curve)
             if cert is not None:
                 result = PathResult("certified", f"fibre coordinates over a {len(route.corners) - 1}-leg base path "
-                                    f"(another via-c4 route), {len(cert.waypoints) - 1} segments; rho proven >= {route.rho_bound:.3g}",
+                                    f"(another via-c4 route), {len(cert.waypoints) - 1} segments; rho >= {route.rho_bound:.3g} (the route's bound, in floating point)",
                                     cert, route.method)
                 if cert.lower_bound >= clear:
                     return result

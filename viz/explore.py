@@ -154,12 +154,14 @@ def path(args: dict, cell: Transpressor | None = None) -> dict:
         raise ValueError(f"i and j must be solution indices, got {args.get('i')!r} and {args.get('j')!r}") from None
     if not (0 <= i < n and 0 <= j < n) or i == j:
         raise ValueError(f"i and j must be two different indices in [0, {n - 1}], got {i} and {j}")
-    r = _verdict(robot, _key(T), min(i, j), max(i, j))
+    r = _verdict(robot, _key(T), i, j)  # in the order asked: the playback is this very path
     out = {"i": i, "j": j, "status": r.status, "reason": r.reason,
            "bound": None if r.certificate is None else float(r.certificate.lower_bound)}
     if r.status == "certified" and args.get("full") == "1":
         vis = recording_viewer()
-        _, data = path_scene(robot, vis, view.q, i, j, view.colours)  # its own search from i to j (in joint values)
+        # the verdict's own path (its waypoints are joint values unless a URDF joint map makes them DH angles)
+        mapped = robot.joint_offset is not None or robot.joint_sign is not None
+        _, data = path_scene(robot, vis, view.q, i, j, view.colours, result=None if mapped else r)
         out["path"] = data
         out["commands"] = encode_commands(commands_of(vis))
     return out

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..robot import Transpressor
-from .toolpath import ToolPath, reduce_to_flange
+from .toolpath import FlangePath, ToolPath, reduce_to_flange
 from .tracking import Tracking, _inside, _wrapdiff, track
 
 OBJECTIVES = ("joint_distance",)
@@ -298,7 +298,12 @@ def plan(
     given = path
     robot, path = reduce_to_flange(robot, path)  # a cell's TCP path, as its flange sees it
     T = tracking if tracking is not None else track(robot, path, **track_options)
-    if T.robot != robot or (T.path is not path and getattr(T.path, "world", None) is not given):
+    same_path = T.path is path or (
+        # a cell's path reduced again: the same world path and the same flange reduction
+        isinstance(T.path, FlangePath) and isinstance(path, FlangePath) and T.path.world is given
+        and np.array_equal(T.path.L, path.L) and np.array_equal(T.path.Rr, path.Rr)
+    )
+    if T.robot != robot or not same_path:
         raise ValueError("tracking was computed for another robot or path")
     starts = [i for i, b in enumerate(T.branches) if b.s_start == 0.0]
     if isinstance(start, str):

@@ -13,8 +13,9 @@ interval ``S = [s_a, s_b]``, and the parametric Krawczyk operator
 ``y`` the centre of ``X``, ``s_m`` the middle of ``S``, ``C`` a float approximate inverse of
 ``J_F(y, s_m)``, ``G`` an enclosure of ``dF/ds(y, S)``, is tested for ``K`` inside the interior
 of ``X``. When it is, for every ``s`` in ``S`` the pose ``X(s)`` has exactly one IK solution in
-``X``, the solutions form one continuous curve through ``X`` and ``det J != 0`` on all of ``X``
-(proof in ``docs/tracking.md``). With ``q_a, q_b`` in ``X`` the two samples are on the same
+``X``, the solutions form one continuous curve through ``X``, and every matrix of the interval
+Jacobian is regular, so ``det J != 0`` along that curve (the pose Jacobian equals ``J`` at the
+solutions; proof in ``docs/tracking.md``). With ``q_a, q_b`` in ``X`` the two samples are on the same
 branch: it cannot have jumped to another one, nor passed a fold. A second test on the
 rotation part (``tr(R_E(s)^T R(q)) > -1`` on the box) rules out the spurious zeros of ``F``
 at a half-turn. The joint segment is checked separately by
@@ -233,8 +234,13 @@ MAX_BOXES = 256
 
 
 def _contains(y_out, r_out, y_in, r_in) -> bool:
-    """Float box ``y_in +- r_in`` inside ``y_out +- r_out`` (with a relative safety margin for rounding)."""
-    return bool(np.all(np.abs(y_in - y_out) + r_in < r_out * (1 - 1e-12)))
+    """Box ``y_in +- r_in`` inside ``y_out +- r_out``, with slack for everything the arb balls of
+    :func:`box_test` may add: their radii are rounded up to a 30-bit mantissa (relative
+    ``2^-30 < 1e-8``; the midpoints are the floats themselves), and this float test rounds too
+    (a few ulps of the coordinates)."""
+    y_in, y_out = np.asarray(y_in, dtype=float), np.asarray(y_out, dtype=float)
+    slack = 1e-8 * (r_in + r_out) + 8 * np.finfo(float).eps * (1.0 + np.abs(y_in) + np.abs(y_out))
+    return bool(np.all(np.abs(y_in - y_out) + r_in + slack < r_out))
 
 
 def certify_step(

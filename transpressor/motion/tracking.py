@@ -338,7 +338,7 @@ def track(
     samples : initial number of equally spaced samples (>= 2); refined adaptively.
     max_step : largest joint motion (rad, any joint) between consecutive samples of a branch.
     limits : ``(6, 2)`` joint limits on the continuous lifts, or ``(2,)`` for all joints;
-        default the URDF's ``+-2 pi``.
+        default the robot's :attr:`~transpressor.Transpressor.limits`, else the URDF's ``+-2 pi``.
     certify : run the step certificates (:mod:`.stepcert`) and ``certify_path``; without it
         every step is ``sampled``.
     fold_tol : length of the ``s`` bracket that locates a fold or a joint-limit exit.
@@ -355,7 +355,7 @@ def track(
         raise ValueError(f"max_step must be a positive number, got {max_step}")
     if not (0 < fold_tol < 1e-3):
         raise ValueError(f"fold_tol must be in (0, 1e-3), got {fold_tol}")
-    lim = _check_limits(limits)
+    lim = _check_limits(limits if limits is not None else robot.limits)  # default: the robot's, else +-2 pi
     tr = _Tracker(robot, path, int(samples), float(max_step), lim, float(fold_tol), int(max_samples))
 
     # a track follows one IKS continuously (lifted); it shows as a branch while a lift is inside the limits
