@@ -229,3 +229,18 @@ def test_unreachable_scheduler_fails_fast():
 def test_engine_connect_timeout_validation():
     with pytest.raises(ValueError, match="connect_timeout"):
         Engine(scheduler="tcp://127.0.0.1:1", connect_timeout=0)
+
+
+def test_a_store_from_other_solver_code_is_refused(tmp_path, monkeypatch):
+    # the package version stays put while the solver changes: the kernels' source hash is part of
+    # the job, so chunks computed by other code are never mixed in
+    import transpressor.chunked as chunked
+
+    run_squares(tmp_path / "s")
+    monkeypatch.setattr(chunked, "_source_hash", lambda: "0123456789abcdef")
+    with pytest.raises(StoreMismatch, match="different job"):
+        run_squares(tmp_path / "s")
+    monkeypatch.undo()
+    CALLS.clear()
+    out = run_squares(tmp_path / "s")  # the same code again: every chunk is reused
+    assert CALLS == [] and list(out["sq"]) == [i * i for i in range(10)]

@@ -35,6 +35,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from . import __version__
+from ._jit import _source_hash
 from .chunkstore import (  # noqa: F401  (re-exported: the store is part of this module's API)
     ChunkResult,
     ChunkStore,
@@ -231,8 +232,9 @@ def run_ranges(
     """Items ``0..total-1`` in chunks ``func((payload, start, stop))`` of ``step`` items,
     concatenated along the first axis; each chunk must be a valid ``layout`` of its items.
 
-    The store at ``store`` (locked for the run) is keyed by ``job`` with ``step`` and this
-    package's version, since all three decide what a chunk holds.
+    The store at ``store`` (locked for the run) is keyed by ``job`` with ``step``, this
+    package's version and the hash of its compiled solver's sources (:mod:`._jit`; a version
+    number stays put while the solver changes), since all of them decide what a chunk holds.
     """
     bounds = [(a, min(a + step, total)) for a in range(0, total, step)]
     args = [(payload, a, b) for a, b in bounds]
@@ -243,6 +245,6 @@ def run_ranges(
     with contextlib.ExitStack() as stack:
         st = None
         if store is not None:
-            st = stack.enter_context(ChunkStore(store, {"code": f"transpressor {__version__}", **job, "step": step}))
+            st = stack.enter_context(ChunkStore(store, {"code": f"transpressor {__version__} (kernels {_source_hash()})", **job, "step": step}))
         parts = run_chunks(func, args, engine=engine, store=st, validate=validate, progress=progress, desc=desc)
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
