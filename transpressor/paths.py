@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_route, via_c4_routes
+from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_routes
 from .certify import JOINT_MAP_REFUSAL, MIN_WIDTH, PathCertificate, _det_along, _monomials, certify_path, lipschitz_bound  # noqa: F401
 from .limits import as_limits, path_within_limits
 from .robot import Transpressor
@@ -206,8 +206,8 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
             result = PathResult("certified", f"linear path ({which})", cert, "linear")
             if accept(result):
                 return result
-    routes = [straight_route(robot, q0, q1, c0[0])]
-    routes += via_c4_routes(robot, q0, q1, c0[0]) if box is not None else [via_c4_route(robot, q0, q1, c0[0])]
+    # the straight base path, then every via-c4 route, preferred first (they wind theta2 differently)
+    routes = [straight_route(robot, q0, q1, c0[0]), *via_c4_routes(robot, q0, q1, c0[0])]
     # A fibre path with a small margin (it passes near rho = 0) is kept only if no other route
     # certifies a larger one: a path to execute should stay clear of the singular set.
     clear = 0.01 * robot.a2 * det_scale(robot)
@@ -223,17 +223,6 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
             )
             result = PathResult("certified", reason, cert, route.method)
             if accept(result):
-                if cert.lower_bound >= clear:
-                    return result
-                found.append(result)
-    if box is None:  # nothing clear yet: the other via-c4 routes (with limits they were all tried)
-        for route in via_c4_routes(robot, q0, q1, c0[0])[1:]:
-            curve = fibre_curve(robot, q0, q1, route, c0[1])
-            cert = None if curve is None else _certified_polyline(robot, curve)
-            if cert is not None:
-                result = PathResult("certified", f"fibre coordinates over a {len(route.corners) - 1}-leg base path "
-                                    f"(another via-c4 route), {len(cert.waypoints) - 1} segments; rho >= {route.rho_bound:.3g} (the route's bound, in floating point)",
-                                    cert, route.method)
                 if cert.lower_bound >= clear:
                     return result
                 found.append(result)
