@@ -12,7 +12,7 @@ from flint import arb, ctx
 from scipy.optimize import brentq
 
 from transpressor import Transpressor
-from transpressor.certify import TAU, _constants, _reduce, _TWO_PI, _TWO_PI_SHIFT, det_and_gradient
+from transpressor.certify import TAU, _constants, _reduce, _sin_cos, _TWO_PI, _TWO_PI_SHIFT, det_and_gradient
 from transpressor.paths import certify_path
 
 R = Transpressor()
@@ -67,16 +67,22 @@ def test_exact_reduction_bound_holds_for_floats_of_every_magnitude():
         assert abs(diff - arb(n) * two_pi) <= arb(delta), x
 
 
-def test_numpy_sin_cos_meet_the_error_model():
-    """The proof assumes |fl(sin x) - sin x| <= TAU for every finite float x; check it here."""
+def test_certifier_sin_cos_meet_the_error_model():
+    """The proof needs |c - cos x|, |s - sin x| <= TAU for the values the certifier uses, for every
+    float x: check _sin_cos against 1200-bit arb, up to 1e300, also when ctx.prec was lowered
+    (ctx is global: another thread may have changed it)."""
     rng = np.random.default_rng(2)
-    x = rng.choice([-1, 1], 2000) * 10.0 ** rng.uniform(-3, 300, 2000)
-    s, c = np.sin(x), np.cos(x)
+    x = rng.choice([-1, 1], 1500) * 10.0 ** rng.uniform(-3, 300, 1500)
+    x[:3] = (0.0, np.pi, 1.7976931348623157e308)
+    ctx.prec = 12
+    c, s = _sin_cos(x)
+    assert ctx.prec == 12  # restored
+    ctx.prec = 1200
     worst = max(
         max(float(abs(arb(float(si)) - arb(float(xi)).sin()).mid()), float(abs(arb(float(ci)) - arb(float(xi)).cos()).mid()))
         for xi, si, ci in zip(x, s, c)
     )
-    assert worst <= TAU / 2  # the model leaves at least a factor 2 of slack
+    assert worst <= TAU / 4  # one rounding of a tight ball: about u/2
 
 
 def _numpy_tree(robot, t):

@@ -31,8 +31,10 @@ moves by at most the sum of its factors' argument changes, and its second deriva
 with ``C_j = sum_mon |c| (multiplicity of joint j in mon)``.
 
 *Evaluation error.* The evaluated expressions use only ``+ - *`` on floats and on
-``sin``/``cos`` values with absolute error ``<= tau = 4u`` (two ulps of 1; glibc and
-numpy's are within one ulp, checked against arb in the tests). With at most 16 roundings on
+``sin``/``cos`` values with absolute error ``<= tau = 4u`` (two ulps of 1). Those values
+are not the platform's ``sin``/``cos`` (whose accuracy is a vendor's claim, not a proof):
+:func:`_sin_cos` takes them from arb balls around the exact float argument and checks the
+radius, so the bound holds on every machine. With at most 16 roundings on
 any monomial's path through the expression tree, ``|f_hat - f(t_hat)| <= E_f = 2^-47 A`` and
 ``|g_hat_j - d_j f(t_hat)| <= E_j = 2^-47 C_j`` where ``A = sum |c|``, plus an underflow
 allowance ``2^-1000 max(1, a2, d4, a5)^3``. Every bound is then computed from nonnegative
@@ -60,13 +62,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flint import arb, ctx
+
 from ._jit import njit
 from .determinant import bracket
 from .robot import Transpressor
 from .validation import joint_batch
 
 U = 2.0**-53  # unit roundoff of binary64, round to nearest
-TAU = 4 * U  # absolute error of the sin/cos values (numpy/glibc: within 1 ulp <= 2u)
+TAU = 4 * U  # absolute error of the sin/cos values, proven by _sin_cos (one rounding of an arb ball)
 EVAL_ERR = 2.0**-47  # >= gamma_16 (1 + tau)^4 + (1 + tau)^4 - 1: evaluation error per unit of sum |c|
 UP = 1.0 + 2.0**-44  # inflates a computed nonnegative bound over its own rounding (>= 1 + 2 gamma_60)
 DOWN = 1.0 - 2.0**-51  # shrinks a computed positive difference below the exact one
@@ -155,7 +159,7 @@ def _interval_kernel(a, b, m, t, c, s, delta, d_hat, eps, C, coef, M, EF, EG, a2
     """The acceptance test of the module docstring for each interval ``[a_i, b_i]`` (scalar loop).
 
     ``m = fl((a + b) / 2)``, ``t = fl(r_hat + fl(m d_hat))`` and ``c, s`` its cosines and sines
-    come from numpy (the sin/cos the error model is checked for). Returns
+    within ``TAU`` (:func:`_sin_cos`). Returns
     ``(f_hat, ok, point_ok, lower)``.
     """
     n = a.shape[0]
@@ -282,6 +286,40 @@ def _reduce(x: float) -> tuple[float, float]:
     return r_hat, (U * abs(r_hat) + TINY + 2.0**-379) * UP
 
 
+_TRIG_PREC = 64  # bits of the arb sin/cos balls: radius ~2^-64, far inside TAU after one rounding
+_TRIG_RAD = 2.0**-60  # accepted ball radius: |float(mid) - true| <= ulp(1) + radius < TAU
+
+
+def _sin_cos(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``cos(t)``, ``sin(t)`` of float angles, each within ``TAU`` of the true value, proven.
+
+    arb evaluates the exact float argument (any size: arb reduces it with as many bits as
+    it needs) into a ball of radius ``r``; the float of the ball's midpoint differs from it by
+    at most one ulp of a number of size ``<= 1 + r``, i.e. ``<= 2u``; a ball wider than
+    :data:`_TRIG_RAD` is recomputed at a higher precision, so ``2u + 2^-60 < TAU``.
+    About 1 microsecond per angle: the certificate pays this for not trusting the libm.
+    """
+    flat = np.asarray(t, dtype=float).ravel()
+    c = np.empty(flat.shape)
+    s = np.empty(flat.shape)
+    saved = ctx.prec
+    try:
+        ctx.prec = _TRIG_PREC
+        for i, x in enumerate(flat.tolist()):
+            sb, cb = arb(x).sin_cos()
+            prec = _TRIG_PREC
+            while not (float(sb.rad()) <= _TRIG_RAD and float(cb.rad()) <= _TRIG_RAD):
+                prec *= 2  # ctx is global: another thread may have lowered it, or x is huge
+                ctx.prec = prec
+                sb, cb = arb(x).sin_cos()
+                ctx.prec = _TRIG_PREC
+            s[i] = float(sb.mid())
+            c[i] = float(cb.mid())
+    finally:
+        ctx.prec = saved
+    return c.reshape(np.shape(t)), s.reshape(np.shape(t))
+
+
 class _Segment:
     """One segment prepared for rigorous interval tests (exact start and direction)."""
 
@@ -303,7 +341,7 @@ class _Segment:
         """
         m = 0.5 * (a + b)
         t = self.r_hat[None, :] + m[:, None] * self.d_hat[None, :]
-        c, sn = np.cos(t), np.sin(t)
+        c, sn = _sin_cos(t)
         r = self.robot
         f, ok, point_ok, lower = _interval_kernel(
             a, b, m, t, c, sn, self.delta, self.d_hat, self.eps, self.C, self.coef, self.M, self.EF, self.EG, r.a2, r.d4, r.a5
