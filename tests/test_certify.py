@@ -67,6 +67,21 @@ def test_exact_reduction_bound_holds_for_floats_of_every_magnitude():
         assert abs(diff - arb(n) * two_pi) <= arb(delta), x
 
 
+def test_reduction_of_an_exact_sum_matches_arb():
+    """_reduce(x, y) reduces the exact real x + y (a joint value plus a joint map's offset)."""
+    rng = np.random.default_rng(7)
+    two_pi = 2 * arb.pi()
+    xs = rng.choice([-1, 1], 300) * 10.0 ** rng.uniform(-3, 300, 300)
+    ys = rng.choice([-1, 1], 300) * 10.0 ** rng.uniform(-20, 2, 300)
+    xs[:2], ys[:2] = (1.7976931348623157e308, 3.0), (1.7976931348623157e308, 1e-300)
+    for x, y in zip(xs, ys):
+        r_hat, delta = _reduce(float(x), float(y))
+        diff = arb(float(x)) + arb(float(y)) - arb(r_hat)
+        n = (diff / two_pi + arb(0.5)).floor().unique_fmpz()
+        assert abs(diff - arb(n) * two_pi) <= arb(delta), (x, y)
+        assert abs(r_hat) <= 3.2
+
+
 def test_certifier_sin_cos_meet_the_error_model():
     """The proof needs |c - cos x|, |s - sin x| <= TAU for the values the certifier uses, for every
     float x: check _sin_cos against 1200-bit arb, up to 1e300, also when ctx.prec was lowered

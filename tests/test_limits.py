@@ -154,21 +154,31 @@ def test_certified_paths_in_joint_values_and_limits():
     assert np.all(np.sign(d) == np.sign(d[0])) and np.abs(flip.fk(Wf[-1]) - flip.fk(qf[1])).max() <= 1e-12
 
 
-def test_certifier_and_path_finder_refuse_a_joint_map_and_point_to_the_dh_route():
+def test_certifier_takes_a_joint_map_exactly_and_the_path_finder_points_to_the_dh_route():
     import dataclasses
 
     from transpressor import Transpressor
     from transpressor.limits import find_path_within_limits
     from transpressor.paths import certify_path, find_path
 
-    mapped = dataclasses.replace(Transpressor(), joint_sign=np.array([1, -1, 1, 1, -1, 1.0]), joint_offset=np.array([0, 0.5, 0, 0, 0, 0.0]))
+    sign = np.array([1, -1, 1, 1, 1, 1.0])
+    offset = np.array([0, 0.5, 0, 0, 0.25, 0.0])  # dyadic: to_dh is exact here, the same exact path
+    mapped = dataclasses.replace(Transpressor(), joint_sign=sign, joint_offset=offset)
     q0 = np.array([0.1, 0.3, 0.2, 0.4, -0.5, 0.0])
     q1 = q0 + np.array([0.2, 0.1, 0.05, 0.1, 0.1, 0.3])
-    for call in (lambda: certify_path(mapped, np.stack([q0, q1])), lambda: find_path(mapped, q0, q1)):
-        with pytest.raises(ValueError, match="find_path_within_limits"):
-            call()
+    with pytest.raises(ValueError, match="find_path_within_limits"):
+        find_path(mapped, q0, q1)
+    W = np.stack([q0, q1])
+    got, dh = certify_path(mapped, W), certify_path(Transpressor(), mapped.to_dh(W))
+    assert got.status == dh.status == "certified" and got.min_abs_det == dh.min_abs_det
+    assert dh.lower_bound * (1 - 1e-12) <= got.lower_bound <= dh.lower_bound  # the offset's exact sum costs half an ulp
+    assert got.sign == -dh.sign == int(np.sign(mapped.det_jacobian(q0)))  # prod(sign) = -1
+    # A crossing path stays a proven zero through the map (the sign change is a property of the motion).
+    cross = np.stack([mapped.from_dh(np.array([0.1, 0.3, np.pi / 2 - 0.2, 0.4, -0.5, 0])),
+                      mapped.from_dh(np.array([0.1, 0.3, np.pi / 2 + 0.2, 0.4, -0.5, 0]))])
+    assert certify_path(mapped, cross).status == "zero"
     result, W, _inside = find_path_within_limits(mapped, q0, q1)
-    assert result.status == "certified" and np.allclose(W[0], q0)
-    d = mapped.det_jacobian(np.linspace(0, 1, 200)[:, None] * (W[-1] - W[0]) + W[0])  # one segment when linear
-    if len(W) == 2:
-        assert np.all(np.sign(d) == np.sign(d[0]))
+    assert result.status == "certified" and np.array_equal(W[0], q0)
+    assert np.array_equal(result.certificate.waypoints, W)  # the certificate is about the returned path
+    d = mapped.det_jacobian(np.concatenate([a + np.linspace(0, 1, 200)[:, None] * (b - a) for a, b in zip(W[:-1], W[1:])]))
+    assert np.all(np.sign(d) == result.certificate.sign)

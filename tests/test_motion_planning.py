@@ -44,6 +44,8 @@ def test_plan_reconfigures_through_a_fold(t84):
             c0, c1 = aspect_class(ROBOT, W[[0, -1]])
             assert (c0 == c1).all() and (c0 != 0).all()
             assert seg.certified and certify_path(ROBOT, W).certified
+    for a, b in zip(P.segments[:-1], P.segments[1:]):  # one chain: each piece starts on the float the last one ended on
+        assert np.array_equal(a.q[-1], b.q[0])
     traj = P.trajectory
     assert np.abs(np.diff(traj, axis=0)).max() < np.pi  # continuous lifts, no wrap jumps
     assert np.all(np.abs(traj) <= 2 * np.pi)  # inside the URDF's joint limits throughout

@@ -269,21 +269,24 @@ _TWO_PI = int(
 )
 
 
-def _reduce(x: float) -> tuple[float, float]:
-    """``(r_hat, delta)``: ``|x - 2 pi n - r_hat| <= delta`` for some integer ``n``, ``|r_hat| <= ~pi``.
+def _reduce(x: float, y: float = 0.0) -> tuple[float, float]:
+    """``(r_hat, delta)``: ``|x + y - 2 pi n - r_hat| <= delta`` for some integer ``n``, ``|r_hat| <= ~pi``.
 
-    Integer arithmetic on ``x`` (exact) and ``P = 2 pi`` to 1400 fractional bits:
-    ``|n| < 2^1022`` for any finite float, so ``|n| |P - 2 pi| < 2^-379``; ``r_hat`` is the
-    float nearest the exact ``x - n P``, so it adds at most half an ulp.
+    Integer arithmetic on the exact real ``x + y`` (``y``: a joint map's offset, see
+    :func:`certify_path`) and ``P = 2 pi`` to 1400 fractional bits: ``|n| < 2^1023`` for
+    finite floats, so ``|n| |P - 2 pi| < 2^-378``; ``r_hat`` is the float nearest the exact
+    ``x + y - n P``, so it adds at most half an ulp.
     """
-    if abs(x) <= 4.0:  # n = 0: nothing to reduce, exact
+    if y == 0.0 and abs(x) <= 4.0:  # n = 0: nothing to reduce, exact
         return x, 0.0
     P = _TWO_PI
-    num, den = x.as_integer_ratio()  # den is a power of 2 <= 2^1074
-    X = num << (_TWO_PI_SHIFT - (den.bit_length() - 1))  # x 2^K, exact
-    n = (2 * X + P) // (2 * P)  # nearest integer to x / (2 pi)
+    X = 0
+    for v in (x, y):
+        num, den = v.as_integer_ratio()  # den is a power of 2 <= 2^1074
+        X += num << (_TWO_PI_SHIFT - (den.bit_length() - 1))  # v 2^K, exact
+    n = (2 * X + P) // (2 * P)  # nearest integer to (x + y) / (2 pi)
     r_hat = (X - n * P) / (1 << _TWO_PI_SHIFT)  # int / int: correctly rounded
-    return r_hat, (U * abs(r_hat) + TINY + 2.0**-379) * UP
+    return r_hat, (U * abs(r_hat) + TINY + 2.0**-378) * UP
 
 
 _TRIG_PREC = 64  # bits of the arb sin/cos balls: radius ~2^-64, far inside TAU after one rounding
@@ -323,13 +326,15 @@ def _sin_cos(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 class _Segment:
     """One segment prepared for rigorous interval tests (exact start and direction)."""
 
-    def __init__(self, robot: Transpressor, q0: np.ndarray, q1: np.ndarray, consts):
+    def __init__(self, robot: Transpressor, q0: np.ndarray, q1: np.ndarray, consts, sign: np.ndarray, offset: np.ndarray):
         self.robot = robot
         self.C, self.coef, self.M, self.EF, self.EG = consts
-        r = [_reduce(float(x)) for x in q0[1:5]]
+        # DH angles theta = sign q + offset: sign q is exact (sign = +-1), the sum is reduced exactly,
+        # and the direction sign (q1 - q0) has the error of the float difference only.
+        r = [_reduce(float(g * x), float(o)) for g, x, o in zip(sign[1:5], q0[1:5], offset[1:5])]
         self.r_hat = np.array([a for a, _ in r])
         self.delta = np.array([b for _, b in r])
-        self.d_hat = q1[1:5] - q0[1:5]
+        self.d_hat = sign[1:5] * (q1[1:5] - q0[1:5])
         self.abs_d = np.abs(self.d_hat)
         self.eps = U * self.abs_d  # |d - fl(d)| <= u |fl(d)|: subtraction is exact near underflow
 
@@ -363,7 +368,7 @@ def _constants(robot: Transpressor):
 
 
 JOINT_MAP_REFUSAL = (
-    "paths are certified in DH angles and this robot has a URDF joint map (joint_offset/joint_sign): "
+    "paths are found in DH angles and this robot has a URDF joint map (joint_offset/joint_sign): "
     "use transpressor.limits.find_path_within_limits, or pass robot.to_dh(q) with Transpressor(*robot.params)"
 )
 
@@ -371,8 +376,6 @@ JOINT_MAP_REFUSAL = (
 def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, int, int]:
     if not isinstance(robot, Transpressor):
         raise ValueError(f"robot must be a Transpressor, got {type(robot).__name__}")
-    if robot.joint_offset is not None or robot.joint_sign is not None:
-        raise ValueError(JOINT_MAP_REFUSAL)
     if np.shape(waypoints) == (6,):
         raise ValueError("waypoints must have shape (m >= 2, 6), got (6,) (a single joint vector: stack the two ends, np.stack([q0, q1]))")
     W, _ = joint_batch(waypoints, "waypoints", allow_single=False)
@@ -403,6 +406,8 @@ class _Search:
         self.robot, self.W, self.initial, self.budget = robot, W, initial, budget
         self.nseg = len(W) - 1
         self.consts = _constants(robot)
+        self.jsign = np.ones(6) if robot.joint_sign is None else np.asarray(robot.joint_sign, dtype=float)
+        self.joffset = np.zeros(6) if robot.joint_offset is None else np.asarray(robot.joint_offset, dtype=float)
         self.sign = 0
         self.pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self.flip: tuple[int, float] | None = None  # (segment, lambda) where the first proven change ends
@@ -450,7 +455,7 @@ class _Search:
         ``why`` is ``"located"`` (a proven sign change lies within ``ZERO_TOL`` right of ``F``),
         ``"stuck"`` (an interval fails at the minimum width) or ``"budget"``.
         """
-        seg = _Segment(self.robot, self.W[k], self.W[k + 1], self.consts)
+        seg = _Segment(self.robot, self.W[k], self.W[k + 1], self.consts, self.jsign, self.joffset)
         grid = np.linspace(0.0, 1.0, self.initial + 1)
         a, b = grid[:-1], grid[1:]
         while len(a):
@@ -499,9 +504,12 @@ def certify_path(
     ----------
     robot : Transpressor
     waypoints : array_like, shape ``(m >= 2, 6)``
-        Joint vectors (DH, radians, not wrapped: a segment moves by exactly the difference
+        Joint vectors (radians, not wrapped: a segment moves by exactly the difference
         of its ends, so pick the ``2 pi`` lifts you mean). The float values are the exact
         path: any finite magnitude is handled without loss (exact reduction modulo ``2 pi``).
+        They are the robot's joint values: with a URDF joint map the path in DH angles is
+        ``joint_sign * q + joint_offset``, taken exactly (no rounded conversion), and the
+        certificate's ``sign`` is that of ``det J`` in the robot's joint values.
     initial : int
         Starting subintervals per segment (``>= 1``; values above 4096 are clamped).
     max_evaluations : int
@@ -523,13 +531,16 @@ def certify_path(
             break
     common = dict(min_abs_det=S.best[0], t_min=S.best[1], waypoints=W, evaluations=S.evals)
     if stop is None and S.flip is None:
-        return PathCertificate(True, float(S.lower), None, status="certified", reason="covered", sign=S.sign, **common)
+        # det J in the robot's joint values is prod(joint_sign) times det J in DH angles
+        sign = S.sign * int(np.prod(S.jsign))
+        return PathCertificate(True, float(S.lower), None, status="certified", reason="covered", sign=sign, **common)
     where = S.t((k, stop[1])) if stop is not None else S.t((k, 1.0))
     if S.flip is not None:
         lo, hi = S.t(S.left), S.t(S.flip)
         at = min(where, hi)
+        first = S.sign * int(np.prod(S.jsign))  # in the robot's joint values
         why = (
-            f"det J changes sign: proven {S.sign:+d} at t = {lo:.17g} and {-S.sign:+d} at t = {hi:.17g};"
+            f"det J changes sign: proven {first:+d} at t = {lo:.17g} and {-first:+d} at t = {hi:.17g};"
             f" the first zero lies in [{at:.17g}, {hi:.17g}]"
         )
         return PathCertificate(False, 0.0, at, status="zero", reason=why, bracket=(lo, hi), **common)

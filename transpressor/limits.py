@@ -62,13 +62,19 @@ def path_within_limits(waypoints, limits) -> bool:
 def find_path_within_limits(robot, q0, q1):
     """:func:`transpressor.paths.find_path` between joint vectors of ``robot``, kept only inside its limits.
 
-    The certifier works on DH angles, so with a URDF's joint map the search runs on
+    The path finder works on DH angles, so with a URDF's joint map the search runs on
     ``theta = joint_sign * q + joint_offset`` (an affine change of coordinates maps piecewise-linear
     paths to piecewise-linear paths, and ``det J`` only changes by ``prod(joint_sign)``) and the
-    waypoints are mapped back, on the lift of ``q0``. Returns ``(result, waypoints, inside)``:
-    the path finder's result, the waypoints in the robot's joint values (``None`` if none was
-    certified) and whether they lie inside :attr:`robot.joint_limits` (exact, :func:`path_within_limits`).
+    waypoints are mapped back, on the lift of ``q0``. The mapping back rounds, so the returned
+    waypoints are certified again as they are (:func:`~transpressor.certify.certify_path` takes the
+    joint map exactly); the result's certificate is that one. Returns ``(result, waypoints,
+    inside)``: the path finder's result, the waypoints in the robot's joint values (``None`` if
+    none was certified) and whether they lie inside :attr:`robot.joint_limits` (exact,
+    :func:`path_within_limits`).
     """
+    import dataclasses
+
+    from .certify import certify_path
     from .paths import find_path
     from .robot import Transpressor
 
@@ -82,8 +88,13 @@ def find_path_within_limits(robot, q0, q1):
     if result.status != "certified":
         return result, None, False
     W = (np.asarray(result.certificate.waypoints, dtype=float) - offset) * sign
-    W += q0 - W[0]  # a whole number of turns per joint (or rounding): det J is 2 pi periodic
-    return result, W, path_within_limits(W, robot.joint_limits)
+    W += q0 - W[0]  # a whole number of turns per joint (up to rounding): det J is 2 pi periodic
+    W[0] = q0
+    cert = certify_path(robot, W)
+    if not cert.certified:  # rounding moved a waypoint onto a singularity: not expected, never hidden
+        why = f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}"
+        return dataclasses.replace(result, status="not_found", reason=why, certificate=cert), None, False
+    return dataclasses.replace(result, certificate=cert), W, path_within_limits(W, robot.joint_limits)
 
 
 def lifts(q, limits) -> tuple[np.ndarray, np.ndarray]:

@@ -177,7 +177,9 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
     for lift in lifts:
         shift = 2 * np.pi * np.round((lift - q_to) / (2 * np.pi))
         if all(_inside(q, lim) for q in rest + shift):
-            inside.append((lift, shift))
+            # End exactly at the next segment's first sample (the same float q_to + shift), not at
+            # the lift computed the other way round: a certified chain has no gap, not even of an ulp.
+            inside.append((q_to + shift, shift))
     for lift, shift in inside:
         cert = certify_path(robot, np.stack([q_from, lift]))
         if cert.certified:
@@ -199,11 +201,17 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
     res = find_path(robot, q_from, q_to, limits=lim)  # constructions inside the limits first
     if res.status != "certified":
         return None, f"find_path: {res.status} ({res.reason})"
-    W = res.certificate.waypoints
+    W = np.array(res.certificate.waypoints, dtype=float)
     shift = 2 * np.pi * np.round((W[-1] - q_to) / (2 * np.pi))
-    if all(_inside(q, lim) for q in W) and all(_inside(q, lim) for q in rest + shift):
-        return res, shift
-    return None, "the certified paths found leave the joint limits"
+    if not (all(_inside(q, lim) for q in W) and all(_inside(q, lim) for q in rest + shift)):
+        return None, "the certified paths found leave the joint limits"
+    if not np.array_equal(W[-1], q_to + shift):  # end on the next segment's first sample, then prove that path
+        W[-1] = q_to + shift
+        cert = certify_path(robot, W)
+        if not cert.certified or not _inside(W[-1], lim):
+            return None, f"find_path's path, ended on the next branch's sample, is not certified: {cert.reason}"
+        res = PathResult("certified", res.reason, cert, res.method)
+    return res, shift
 
 
 def _plan_from(T: Tracking, start: int, shift0: np.ndarray, safe_fraction: float, tries: int) -> Plan:
