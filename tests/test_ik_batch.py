@@ -168,6 +168,26 @@ def test_ikbatch_is_a_sequence_of_lazily_built_results(mixed):
     assert [r.count for r in b] == b.count.tolist()
 
 
+@pytest.mark.parametrize("method", ["auto", "exact", "sampling", "analytic"])
+def test_single_call_is_the_batch_call_of_one_pose(mixed, method):
+    """Transpressor.ik (its fast validation, the N = 1 solve, the result built without a
+    batch) gives the batch's result for every kind of pose and every input type."""
+    Ts, valid = mixed
+    fam = family_codes(valid)
+    if method == "analytic":
+        pick = np.flatnonzero(fam)[:60]
+    else:
+        b0 = ik_batch(ROBOT.table, Ts, "exact")
+        kinds = (fam == 0) & (b0.count > 0), fam == 1, fam == 2, b0.infinite, (b0.count == 0) & ~b0.infinite
+        pick = np.concatenate([np.flatnonzero(k)[:30] for k in kinds])
+        assert all(k.any() for k in kinds)
+    b = ik_batch(ROBOT.table, Ts[pick], method)
+    for res, i in zip(b, pick):
+        _same_result(ROBOT.ik(Ts[i], method), res)
+    for T in (Ts[pick[0]].tolist(), Ts[pick[0]].astype(np.float32), np.asfortranarray(Ts[pick[0]])):  # the full checks
+        _same_result(ROBOT.ik(T, method), ik_batch(ROBOT.table, np.asarray(T)[None], method)[0])
+
+
 def test_empty_batch():
     b = ik_batch(ROBOT.table, np.zeros((0, 4, 4)))
     assert len(b) == 0 and list(b) == [] and b.q.shape == (0, 6) and b.offsets.tolist() == [0]

@@ -177,6 +177,38 @@ def test_float64_pose_keeps_the_strict_tolerance(robot):
     robot.ik(P.astype(np.float32))
 
 
+def test_pose_fast_is_pose_batch_or_declines(robot):
+    """The single call's fast path returns pose_batch's own result, or leaves the input to it."""
+    poses = list(robot.fk(_q(20, 3)))
+    off = poses[0].copy()
+    off[:3, :3] *= 1 + 1e-11  # inside the tolerance, projected (not kept bit for bit)
+    for T in poses + [off]:
+        fast = val.pose_fast(T)
+        assert fast is not None and fast.shape == (1, 4, 4) and fast.flags.c_contiguous
+        ref = val.pose_batch(T, "T")[0]
+        np.testing.assert_array_equal(fast, ref)
+        assert (np.signbit(fast) == np.signbit(ref)).all()
+    R = val.pose_fast(off)[0, :3, :3]
+    assert 0 < np.linalg.norm(R - off[:3, :3]) and np.linalg.norm(R.T @ R - np.eye(3)) < 1e-14
+    T = poses[1]
+    big = np.zeros((8, 8))
+    big[::2, ::2] = T
+    nan, last, flip, scaled = T.copy(), T.copy(), T.copy(), T.copy()
+    nan[0, 3] = np.nan
+    last[3, 1] = 1e-6
+    flip[:3, :3] = -flip[:3, :3]
+    scaled[:3, :3] *= 1.001
+    declined = [
+        T.tolist(), T.astype(np.float32), np.round(T).astype(int), np.asfortranarray(T), big[::2, ::2],
+        np.ma.masked_array(T), T.astype(">f8"), T[None], nan, last, flip, scaled,
+    ]
+    for D in declined:
+        assert val.pose_fast(D) is None
+    for D in (nan, last, flip, scaled):  # refused by the full checks, with their messages
+        with pytest.raises(ValueError, match="^T "):
+            val.pose_batch(D, "T")
+
+
 # ----------------------------------------------------------------------------- solve_arrays, ik arguments
 def test_solve_arrays_validates_its_arguments(robot):
     Ts = np.stack([paper_pose(), paper_pose(2.0)])

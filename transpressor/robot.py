@@ -11,11 +11,11 @@ import numpy as np
 
 from . import cell, determinant, dh
 from .ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter
-from .ik.batch import solve_validated
+from .ik.batch import solve_one
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
 from .limits import DEFAULT_LIMITS, apply_limits, as_limits
 from .urdf import generate_urdf
-from .validation import pose, pose_batch, real_array
+from .validation import pose, pose_batch, pose_fast, real_array
 
 # The solvers' tolerances are absolute (pose residual <= 1e-12, RESIDUAL_TOL), made for arms
 # of size O(1). Measured on 300 random poses with all lengths scaled by s: complete for
@@ -86,6 +86,8 @@ class Transpressor:
     joint_sign: np.ndarray | None = field(default=None, repr=False)
     source: object | None = field(default=None, repr=False)
     table: np.ndarray = field(init=False, repr=False, compare=False)
+    # ik() without a cell or limits goes straight to the solver: decided once, not per call
+    _plain_ik: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name, positive in (("a2", True), ("d4", True), ("a5", True), ("d1", False)):
@@ -107,6 +109,7 @@ class Transpressor:
         object.__setattr__(self, "limits", None if self.limits is None else as_limits(self.limits))
         for name, v in zip(("joint_offset", "joint_sign"), cell.as_joint_map(self.joint_offset, self.joint_sign)):
             object.__setattr__(self, name, v)
+        object.__setattr__(self, "_plain_ik", not cell.is_cell(self) and self.limits is None)
 
     def __hash__(self) -> int:
         return hash(self.params) if not self.has_cell else hash(cell.hash_key(self))
@@ -208,13 +211,19 @@ class Transpressor:
         every ``2 pi`` lift inside them (default limits ``+-2 pi``), and ``seed`` marks the row
         nearest to it: a :class:`~transpressor.limits.LimitedIKResult`.
         """
-        shape = real_array(T, "T").shape
-        if shape != (4, 4):
-            raise ValueError(f"T must have shape (4, 4), got {shape}; use ik_batch for (N, 4, 4)")
-        if cell.is_cell(self) or limits is not None or self.limits is not None or lifts or seed is not None:
-            return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
+        plain = self._plain_ik and limits is None and not lifts and seed is None
+        # The common input (float64 C-contiguous (4, 4), a valid pose) validated in one
+        # compiled call; anything else, or a pose it refuses, takes the full checks below.
+        Ts = pose_fast(T) if plain else None
+        if Ts is None:
+            shape = real_array(T, "T").shape
+            if shape != (4, 4):
+                raise ValueError(f"T must have shape (4, 4), got {shape}; use ik_batch for (N, 4, 4)")
+            if not plain:
+                return self.ik_batch(pose(T, "T")[None], method, n, limits, lifts, seed)[0]
+            Ts = pose_batch(T, "T")[0]
         # The batch solve with N = 1 on the pose validated once (the table is the robot's own).
-        return solve_validated(self.table, pose_batch(T, "T")[0], method, n, CHUNK, 1)[0]
+        return solve_one(self.table, Ts, method, n)
 
     def ik_batch(
         self, Ts, method: str = "auto", n: int = 50, limits=None, lifts: bool = False, seed=None, threads=None

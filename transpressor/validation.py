@@ -104,6 +104,52 @@ IDEMPOTENT_ERR = 1e-14  # |R^T R - I|_F at or below which a rotation is kept as 
 
 
 @njit(cache=True)
+def _check_and_project_pose(T, tol, G, H):
+    """One pose ``T`` (4, 4): ``(code, err)`` as in :func:`_check_and_project`, R projected in place.
+
+    ``G`` and ``H`` are (3, 3) scratch arrays (no allocation per pose).
+    """
+    for i in range(4):
+        for j in range(4):
+            if not np.isfinite(T[i, j]):
+                return 1, 0.0
+    if abs(T[3, 0]) > tol or abs(T[3, 1]) > tol or abs(T[3, 2]) > tol or abs(T[3, 3] - 1.0) > tol:
+        return 2, 0.0
+    e = 0.0
+    for i in range(3):
+        for j in range(3):
+            d = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j] - (1.0 if i == j else 0.0)
+            e += d * d
+    err = np.sqrt(e)
+    det = (
+        T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+        - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+        + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
+    )
+    if err > tol or det < 0:
+        return 3, err
+    # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error
+    # (three steps take 1.2e-5, float32 input, to float64 rounding). A rotation already
+    # orthonormal to rounding is kept bit for bit, so validating a validated pose is the
+    # identity (IKS at a fold move by ~sqrt(ulp) when the pose moves by one ulp).
+    for _ in range(3 if err > IDEMPOTENT_ERR else 0):
+        for i in range(3):
+            for j in range(3):
+                G[i, j] = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
+        for i in range(3):
+            for j in range(3):
+                H[i, j] = T[i, 0] * G[0, j] + T[i, 1] * G[1, j] + T[i, 2] * G[2, j]
+        for i in range(3):
+            for j in range(3):
+                T[i, j] = 1.5 * T[i, j] - 0.5 * H[i, j]
+    T[3, 0] = 0.0
+    T[3, 1] = 0.0
+    T[3, 2] = 0.0
+    T[3, 3] = 1.0
+    return 0, err
+
+
+@njit(cache=True)
 def _check_and_project(Ts, tol):
     """Per pose: 0 ok, 1 non-finite, 2 last row, 3 not a rotation; projects R onto SO(3) in place.
 
@@ -116,51 +162,20 @@ def _check_and_project(Ts, tol):
     G = np.empty((3, 3))  # R^T R
     H = np.empty((3, 3))  # R G
     for k in range(n):
-        T = Ts[k]
-        finite = True
-        for i in range(4):
-            for j in range(4):
-                if not np.isfinite(T[i, j]):
-                    finite = False
-        if not finite:
-            code[k] = 1
-            continue
-        if abs(T[3, 0]) > tol or abs(T[3, 1]) > tol or abs(T[3, 2]) > tol or abs(T[3, 3] - 1.0) > tol:
-            code[k] = 2
-            continue
-        e = 0.0
-        for i in range(3):
-            for j in range(3):
-                d = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j] - (1.0 if i == j else 0.0)
-                e += d * d
-        err[k] = np.sqrt(e)
-        det = (
-            T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
-            - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
-            + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0])
-        )
-        if err[k] > tol or det < 0:
-            code[k] = 3
-            continue
-        # Newton's polar iteration R <- (3 R - R R^T R) / 2 squares the orthonormality error
-        # (three steps take 1.2e-5, float32 input, to float64 rounding). A rotation already
-        # orthonormal to rounding is kept bit for bit, so validating a validated pose is the
-        # identity (IKS at a fold move by ~sqrt(ulp) when the pose moves by one ulp).
-        for _ in range(3 if err[k] > IDEMPOTENT_ERR else 0):
-            for i in range(3):
-                for j in range(3):
-                    G[i, j] = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
-            for i in range(3):
-                for j in range(3):
-                    H[i, j] = T[i, 0] * G[0, j] + T[i, 1] * G[1, j] + T[i, 2] * G[2, j]
-            for i in range(3):
-                for j in range(3):
-                    T[i, j] = 1.5 * T[i, j] - 0.5 * H[i, j]
-        T[3, 0] = 0.0
-        T[3, 1] = 0.0
-        T[3, 2] = 0.0
-        T[3, 3] = 1.0
+        code[k], err[k] = _check_and_project_pose(Ts[k], tol, G, H)
     return code, err
+
+
+@njit(cache=True)
+def _copy_check_and_project(T, out, tol):
+    """``T`` (4, 4) copied into ``out[0]`` and checked there: the code of :func:`_check_and_project`.
+
+    One compiled call with a scalar result, for the single-pose fast path (:func:`pose_fast`).
+    """
+    for i in range(4):
+        for j in range(4):
+            out[0, i, j] = T[i, j]
+    return _check_and_project_pose(out[0], tol, np.empty((3, 3)), np.empty((3, 3)))[0]
 
 
 def pose_tolerance(dtype) -> float:
@@ -207,6 +222,25 @@ def pose_batch(T, name: str = "T", allow_single: bool = True) -> tuple[np.ndarra
         }[int(code[k])]
         raise ValueError(f"{name} {msg}" if single else f"{name}[{k}] {msg}")
     return arr, single
+
+
+_F64 = np.dtype(np.float64)
+
+
+def pose_fast(T) -> np.ndarray | None:
+    """:func:`pose_batch` of one pose in one compiled call, for the common input; else ``None``.
+
+    For a plain C-contiguous float64 ``(4, 4)`` ndarray that passes every check of
+    :func:`pose_batch` (same tolerance :data:`ORTHO_TOL`, same kernel), returns the same
+    ``(1, 4, 4)`` projected copy. Any other input (another dtype, layout, subclass such as a
+    masked array, a list) and any pose that fails a check return ``None``: the caller then
+    runs :func:`pose_batch`, which converts the input or raises its ``ValueError``. So the
+    fast path accepts exactly what :func:`pose_batch` accepts, with fewer Python steps.
+    """
+    if type(T) is not np.ndarray or T.dtype != _F64 or T.shape != (4, 4) or not T.flags.c_contiguous:
+        return None
+    out = np.empty((1, 4, 4))
+    return out if _copy_check_and_project(T, out, ORTHO_TOL) == 0 else None
 
 
 def pose(T, name: str = "T") -> np.ndarray:

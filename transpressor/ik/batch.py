@@ -21,7 +21,7 @@ from ..validation import pose_batch, real_array
 from .analytic import NAMES, family_codes, solve_analytic_pose
 from .drivers import compact_all, solve_batch_parallel, solve_compact
 from .exact import compact_into, solve_batch_exact, solve_batch_exact_parallel
-from .result import ClosedNames, IKBatch
+from .result import ClosedNames, IKBatch, IKResult, closed_names
 from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
 from .threads import parallel_launch, resolve_threads, use_parallel
 
@@ -164,22 +164,30 @@ def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int
     return solve_validated(table, Ts, method, n, chunk, threads)
 
 
-def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chunk: int, threads: int) -> IKBatch:
-    """:func:`ik_batch` on poses and a table already validated by it (``Ts`` from
-    :func:`~transpressor.validation.pose_batch`, ``table`` a robot's), ``threads`` resolved.
+def _prepare(Ts: np.ndarray, table: np.ndarray, method: str, n, chunk) -> tuple[bool, bool]:
+    """The checks of a solve on validated poses; the driver's flags ``(closed, sampling)``.
 
-    The one solve path of the package: :meth:`Transpressor.ik <transpressor.Transpressor.ik>`
-    calls it with ``N = 1`` after validating its one pose, to skip validating it twice.
+    ``method="analytic"`` raises the family error of the first pose outside both families.
     """
     _check_args(method, n, chunk)
-    N = len(Ts)
     if method == "analytic":
         fam = family_codes(Ts)
         if not fam.all():
             solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
-    closed = method in ("auto", "analytic")
-    sampling = method == "sampling"
-    if N <= chunk:  # every single call: one compiled call, exact-size outputs
+    return method in ("auto", "analytic"), method == "sampling"
+
+
+def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chunk: int, threads: int) -> IKBatch:
+    """:func:`ik_batch` on poses and a table already validated by it (``Ts`` from
+    :func:`~transpressor.validation.pose_batch`, ``table`` a robot's), ``threads`` resolved.
+
+    The one solve path of the package (:func:`_prepare` and :func:`_solve_chunk`);
+    :meth:`Transpressor.ik <transpressor.Transpressor.ik>` takes it with ``N = 1`` through
+    :func:`solve_one`, which skips building the batch around its one result.
+    """
+    closed, sampling = _prepare(Ts, table, method, n, chunk)
+    N = len(Ts)
+    if N <= chunk:  # one compiled call, exact-size outputs
         q, r, codes, labels, offsets, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
         in_closed = fam != 0
     else:
@@ -199,6 +207,22 @@ def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chun
         return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names)
     poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
     return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
+
+
+def solve_one(table: np.ndarray, Ts: np.ndarray, method: str, n: int) -> IKResult:
+    """``solve_validated(table, Ts, method, n, CHUNK, 1)[0]`` for one validated pose
+    ``Ts`` ``(1, 4, 4)``, without building the batch around it.
+
+    The path of :meth:`Transpressor.ik <transpressor.Transpressor.ik>`: the same checks, the
+    same compiled chunk solve with ``N = 1`` (its outputs are that pose's rows already), and
+    the :class:`~.result.IKResult` that :class:`~.result.IKBatch` would build for index 0.
+    """
+    closed, sampling = _prepare(Ts, table, method, n, CHUNK)
+    q, r, codes, labels, _, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), 1)
+    names = closed_names(codes, NAMES) if fam[0] != 0 else None  # fam != 0 only when closed
+    solver = "analytic" if names is not None else ("sampling" if sampling else "exact")
+    # the validated pose's last row is exactly (0, 0, 0, 1), as IKBatch rebuilds it
+    return IKResult._trusted(q, r, labels, bool(infinite[0]), solver, Ts[0], names)
 
 
 def ik_iter(

@@ -35,6 +35,20 @@ class IKResult:
     pose: np.ndarray = field(repr=False)
     config_names: tuple[str, ...] | None = field(default=None, repr=False)
 
+    @classmethod
+    def _trusted(cls, q, residuals, labels, infinite: bool, method: str, pose, config_names) -> "IKResult":
+        """A result from arrays the batch solver made, without the dataclass ``__init__``.
+
+        The frozen ``__init__`` sets each field through ``object.__setattr__`` (about half
+        of the result cost of a single :meth:`~transpressor.Transpressor.ik` call); it
+        checks nothing, so filling the instance dictionary directly gives the same object.
+        """
+        self = object.__new__(cls)
+        self.__dict__.update(
+            q=q, residuals=residuals, labels=labels, infinite=infinite, method=method, pose=pose, config_names=config_names
+        )
+        return self
+
     @property
     def shoulder(self) -> np.ndarray:
         return self.labels[:, 0]
@@ -145,6 +159,11 @@ def solution_record(q, labels, det_j: float | None, residual: float | None, pape
     }
 
 
+def closed_names(codes: np.ndarray, table: tuple[str, ...]) -> tuple[str, ...]:
+    """The configuration names of one pose's rows from their int8 codes into ``table``."""
+    return tuple([table[c] for c in codes.tolist()])
+
+
 class ClosedNames(Mapping[int, tuple]):
     """``{pose index: configuration names}`` of a batch's closed-form poses, built on access.
 
@@ -158,8 +177,7 @@ class ClosedNames(Mapping[int, tuple]):
     def __getitem__(self, i: int) -> tuple[str, ...]:
         if not (0 <= i < len(self.closed) and self.closed[i]):
             raise KeyError(i)
-        t = self.table
-        return tuple([t[c] for c in self.codes[self.offsets[i] : self.offsets[i + 1]].tolist()])
+        return closed_names(self.codes[self.offsets[i] : self.offsets[i + 1]], self.table)
 
     def __iter__(self) -> Iterator[int]:
         return iter(np.flatnonzero(self.closed).tolist())
@@ -288,9 +306,9 @@ class IKBatch(Sequence[IKResult]):
         pose[:3] = self._poses[i]
         pose[3, 3] = 1.0
         names = self._names.get(i)
-        return IKResult(
-            q=self._q[lo:hi], residuals=self._r[lo:hi], labels=self._labels[lo:hi], infinite=bool(self._infinite[i]),
-            method=self._method if names is None else "analytic", pose=pose, config_names=names,
+        return IKResult._trusted(
+            self._q[lo:hi], self._r[lo:hi], self._labels[lo:hi], bool(self._infinite[i]),
+            self._method if names is None else "analytic", pose, names,
         )
 
     def __getitem__(self, index):
