@@ -1,21 +1,58 @@
-"""All real roots of a real polynomial, by recursion on derivatives.
+"""All real roots of a real polynomial: Bernstein subdivision, with a recursion on derivatives
+as the fallback for whatever the subdivision cannot decide.
 
-The real roots of ``p^(k)`` split the line into intervals on which ``p^(k-1)`` is
-monotone, so each interval holds at most one root of ``p^(k-1)`` and a sign change
-brackets it exactly. Starting from the linear ``p^(n-1)`` this isolates every real
-root of ``p`` without sampling. A multiple root of ``p`` is a root of ``p'`` and is
-caught at an interval end where ``|p|`` is at rounding level. All roots lie within
-Fujiwara's bound, and by Gauss-Lucas so do those of every derivative.
+Contract of :func:`real_roots`: a sorted superset of the real roots, a multiple root reported
+once, and a critical point where ``|p|`` is at rounding level (:data:`TOUCH_TOL`) reported as
+well. Such a point may be a double root that rounding turned into a close pair or a complex
+pair; the exact IK relies on it on the vertical ``z_E`` poses, whose tangency polynomial has
+exact double roots.
+
+Fast path (:func:`bernstein_roots`). The real line is ``[-1, 1]`` in ``u`` plus ``[-1, 1]`` in
+``v = 1/u``, i.e. the four polynomials ``p(x)``, ``p(-x)``, ``q(x)``, ``q(-x)`` on ``[0, 1]``
+with ``q(v) = v^n p(1/v)`` (so no root bound is needed and large ``|u|`` is as accurate as
+small). Each is split in halves (:mod:`.descartes`) until every piece is decided:
+
+- *discarded* when its Bernstein coefficients prove ``|f| > 2 TOUCH_TOL sum_k |f_k| x^k`` on it
+  (hull property, with the coefficients' rounding-error bound subtracted). The ratio
+  ``|f(x)| / sum_k |f_k| |x|^k`` is the same for ``q`` at ``v`` as for ``p`` at ``u = 1/v``, so
+  this proves no root of ``p`` there and no point that the derivative recursion's touch test
+  (``|p| <= TOUCH_TOL`` times that scale) could report;
+- *discarded* or *one root* when the coefficients strictly increase or decrease by more than
+  their error (``f`` proven strictly monotone: no critical point, hence no touch, and at most
+  one root) and the end values have proven signs: the root, if the signs differ, is then
+  found by the safeguarded Newton :func:`_refine` to the same tolerance as the recursion.
+
+Proven (up to the stated rounding-error bounds, which carry a factor 2 of slack): every piece
+so decided holds exactly the roots reported for it and no touch point. Not decided (an end
+value within rounding of 0, a piece still undecided at width ``2^-MAX_DEPTH``, a degree
+outside ``1 .. MAX_FAST_DEGREE``, more than ``MAX_PIECES`` splits, non-finite coefficients): the whole polynomial goes to
+:func:`real_roots_recursive`, so near-double roots, clusters and exact zeros get exactly the
+recursion's answer. The fast path leaves no decision to a heuristic; its only floating-point
+approximations are the refined root values themselves.
+
+Fallback (:func:`real_roots_recursive`). The real roots of ``p^(k)`` split the line into
+intervals on which ``p^(k-1)`` is monotone, so each interval holds at most one root of
+``p^(k-1)`` and a sign change brackets it exactly. Starting from the linear ``p^(n-1)`` this
+isolates every real root of ``p`` without sampling. A multiple root of ``p`` is a root of
+``p'`` and is caught at an interval end where ``|p|`` is at rounding level. All roots lie
+within Fujiwara's bound, and by Gauss-Lucas so do those of every derivative.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from .._jit import njit
+from .descartes import DISCARD, ROOT, UNDECIDED, classify, split_half, to_bernstein
 
 TOUCH_TOL = 1e-8  # |p(x)| / sum|c_k x^k| below this at a critical point counts as a (multiple) root
 EPS = 2.220446049250313e-16
 INTERMEDIATE_XTOL = 1e-9
+# Fast path: a piece is discarded only if |p| / scale exceeds HULL_TOL on it, a margin of 2 over
+# the touch test (whose critical points are themselves found only to INTERMEDIATE_XTOL).
+HULL_TOL = 2.0 * TOUCH_TOL
+MAX_DEPTH = 24  # pieces narrower than 2^-24 of [0, 1] go to the recursion (near-double roots)
+MAX_FAST_DEGREE = 40
+MAX_PIECES = 256  # per call; more (many close roots, non-finite input) goes to the recursion
 
 
 @njit(cache=True, inline="always")
@@ -68,13 +105,8 @@ def _push(roots, nr, r):
 
 
 @njit(cache=True)
-def real_roots(c, out):
-    """Real roots of ``sum_k c[k] u^k`` (``c[-1] != 0``), sorted, written to ``out``; returns the count.
-
-    Multiple roots are reported once; a critical point where ``|p|`` is at rounding level
-    is reported as well (it may be a double root), so the list is a superset of the
-    real roots. ``out`` must have room for ``2 * len(c)`` values.
-    """
+def real_roots_recursive(c, out):
+    """:func:`real_roots` by recursion on derivatives (any input; the fallback of the fast path)."""
     n = c.shape[0] - 1
     lead = abs(c[n])
     bound = 0.0
@@ -116,3 +148,112 @@ def real_roots(c, out):
         ncrit = nr
     out[:ncrit] = pts[1 : ncrit + 1]
     return ncrit
+
+
+@njit(cache=True, inline="always")
+def _abs_horner(fa, deg, x):
+    """``sum_k fa[k] x^k`` for ``x >= 0`` (``fa`` holds absolute values): the rounding scale."""
+    v = fa[deg]
+    for k in range(deg - 1, -1, -1):
+        v = v * x + fa[k]
+    return v
+
+
+@njit(cache=True)
+def _insertion_sort(x, n):
+    for i in range(1, n):
+        v = x[i]
+        j = i - 1
+        while j >= 0 and x[j] > v:
+            x[j + 1] = x[j]
+            j -= 1
+        x[j + 1] = v
+
+
+@njit(cache=True)
+def bernstein_roots(c, out):
+    """Fast path of :func:`real_roots` (see the module docstring): the count, or -1 if not decided.
+
+    On -1, ``out`` holds garbage and the caller must use :func:`real_roots_recursive`.
+    """
+    n = c.shape[0] - 1
+    f = np.empty(n + 1)
+    fa = np.empty(n + 1)
+    stack = np.empty((MAX_DEPTH + 2, n + 1))
+    start = np.empty(MAX_DEPTH + 2)
+    depth = np.empty(MAX_DEPTH + 2, dtype=np.int64)
+    errs = np.empty(MAX_DEPTH + 2)
+    found = np.empty(n)
+    nf = 0
+    pieces = 0
+    for side in range(4):
+        # side 0: p(x), 1: p(-x), 2: q(x), 3: q(-x) with q(v) = v^n p(1/v); x in [0, 1].
+        for k in range(n + 1):
+            v = c[k] if side < 2 else c[n - k]
+            if side % 2 == 1 and k % 2 == 1:
+                v = -v
+            f[k] = v
+            fa[k] = abs(v)
+        errs[0] = to_bernstein(f, stack[0])
+        start[0] = 0.0
+        depth[0] = 0
+        top = 1
+        while top > 0:
+            top -= 1
+            b = stack[top]
+            a = start[top]
+            d = depth[top]
+            err = errs[top]
+            w = 1.0 / (1 << d)  # exact: pieces are dyadic
+            kind = classify(b, err, HULL_TOL * _abs_horner(fa, n, a + w))
+            if kind == DISCARD:
+                continue
+            if kind == ROOT:
+                if nf >= n:
+                    return -1
+                x = _refine(f, n, a, a + w, b[0], b[n], 2.0 * EPS)
+                if side == 0:
+                    found[nf] = x
+                elif side == 1:
+                    found[nf] = -x
+                elif side == 2:
+                    found[nf] = 1.0 / x
+                else:
+                    found[nf] = -1.0 / x
+                nf += 1
+                continue
+            pieces += 1
+            if kind == UNDECIDED or d >= MAX_DEPTH or pieces > MAX_PIECES:
+                return -1
+            # Right half in place, left half on top of it (aliasing is safe, see split_half).
+            e = split_half(b, err, stack[top + 1], b)
+            start[top] = a + 0.5 * w
+            start[top + 1] = a
+            depth[top] = d + 1
+            depth[top + 1] = d + 1
+            errs[top] = e
+            errs[top + 1] = e
+            top += 2
+    _insertion_sort(found, nf)
+    nr = 0
+    for k in range(nf):
+        nr = _push(out, nr, found[k])
+    return nr
+
+
+@njit(cache=True)
+def real_roots(c, out):
+    """Real roots of ``sum_k c[k] u^k`` (``c[-1] != 0``), sorted, written to ``out``; returns the count.
+
+    Multiple roots are reported once; a critical point where ``|p|`` is at rounding level
+    is reported as well (it may be a double root), so the list is a superset of the
+    real roots. ``out`` must have room for ``2 * len(c)`` values. Bernstein subdivision
+    (:func:`bernstein_roots`) where it decides, else the derivative recursion
+    (:func:`real_roots_recursive`); see the module docstring for what each proves.
+    """
+    n = c.shape[0] - 1
+    if 1 <= n <= MAX_FAST_DEGREE:
+        nr = bernstein_roots(c, out)
+        if nr >= 0:
+            return nr
+    return real_roots_recursive(c, out)
