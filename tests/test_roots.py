@@ -48,3 +48,209 @@ def test_known_roots_including_double_and_close_pairs(seed):
 
 def test_no_real_roots():
     assert len(_roots(np.polynomial.polynomial.polyfromroots([1j, -1j, 2j, -2j]).real)) == 0
+
+
+# --- Bernstein fast path (transpressor.ik.descartes, roots.bernstein_roots) -----------------
+
+from fractions import Fraction
+from math import comb
+
+from families import vertical_poses
+
+from transpressor import Transpressor
+from transpressor.ik import descartes
+from transpressor.ik.circle import N_SAMPLES, SAMPLE_TO_POLY
+from transpressor.ik.exact import continuum_status
+from transpressor.ik.roots import TOUCH_TOL, bernstein_roots, real_roots_recursive
+
+
+def _fast(c):
+    out = np.empty(2 * len(c))
+    n = bernstein_roots(np.asarray(c, float), out)
+    return None if n < 0 else out[:n]
+
+
+def _recursive(c):
+    out = np.empty(2 * len(c))
+    return out[: real_roots_recursive(np.asarray(c, float), out)]
+
+
+def _exact_bernstein(f, lo, hi):
+    """Bernstein coefficients of sum f_k x^k on [lo, hi] in exact rational arithmetic."""
+    n = len(f) - 1
+    f = [Fraction(x) for x in f]
+    # Taylor shift to lo, scale by the width: coefficients of f(lo + w t) in t.
+    w = hi - lo
+    g = [sum(f[k] * comb(k, j) * lo ** (k - j) for k in range(j, n + 1)) * w**j for j in range(n + 1)]
+    return [sum(Fraction(comb(i, j), comb(n, j)) * g[j] for j in range(i + 1)) for i in range(n + 1)]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_bernstein_error_bounds_hold_against_exact_arithmetic(seed):
+    rng = np.random.default_rng(50 + seed)
+    f = rng.normal(size=11) * 10.0 ** rng.uniform(-3, 3, 11)
+    b = np.empty(11)
+    err = descartes.to_bernstein(f, b)
+    exact = _exact_bernstein(f, Fraction(0), Fraction(1))
+    assert max(abs(Fraction(x) - e) for x, e in zip(b, exact)) <= err
+    # Three levels of random halves: every computed child stays within its bound.
+    lo, w = Fraction(0), Fraction(1)
+    for _ in range(3):
+        left, right = np.empty(11), np.empty(11)
+        err = descartes.split_half(b, err, left, right)
+        w /= 2
+        if rng.uniform() < 0.5:
+            b = left
+        else:
+            b, lo = right, lo + w
+        exact = _exact_bernstein(f, lo, lo + w)
+        assert max(abs(Fraction(x) - e) for x, e in zip(b, exact)) <= err
+
+
+def test_split_in_place_matches_split_into_copies():
+    rng = np.random.default_rng(3)
+    b = rng.normal(size=11)
+    left, right = np.empty(11), np.empty(11)
+    e1 = descartes.split_half(b, 1e-15, left, right)
+    b2, left2 = b.copy(), np.empty(11)
+    e2 = descartes.split_half(b2, 1e-15, left2, b2)
+    assert e1 == e2 and np.array_equal(left, left2) and np.array_equal(right, b2)
+
+
+def test_classify_decisions():
+    b = np.empty(6)
+    descartes.to_bernstein(np.array([1.0, 0.0, 1.0, 0.0, 0.0, 0.0]), b)  # 1 + x^2 >= 1 on [0, 1]
+    assert descartes.classify(b, 1e-15, 0.5) == descartes.DISCARD
+    assert descartes.classify(b, 1e-15, 1.5) != descartes.DISCARD  # |f| > 1.5 is not proven
+    descartes.to_bernstein(np.array([-0.5, 1.0, 0.0, 0.0, 0.0, 0.0]), b)  # x - 1/2: one root
+    assert descartes.classify(b, 1e-15, 1e-9) == descartes.ROOT
+    descartes.to_bernstein(np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]), b)  # root at an end: signs unknown
+    assert descartes.classify(b, 1e-15, 1e-9) == descartes.UNDECIDED
+    descartes.to_bernstein(np.array([0.01, -1.0, 1.0, 0.0, 0.0, 0.0]), b)  # two roots near 0.01, 0.99
+    assert descartes.classify(b, 1e-15, 1e-9) == descartes.SPLIT
+
+
+def _poly(roots, extra=()):
+    c = np.polynomial.polynomial.polyfromroots(roots)
+    for q in extra:
+        c = np.polynomial.polynomial.polymul(c, q)
+    return c
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_fast_path_equals_recursion_where_it_decides(seed):
+    rng = np.random.default_rng(2000 + seed)
+    c = rng.normal(size=11) * 10.0 ** rng.uniform(-2, 2, 11)
+    fast = _fast(c)
+    if fast is None:
+        return  # undecided: real_roots uses the recursion itself
+    rec = _recursive(c)
+    assert len(fast) == len(rec)
+    assert np.allclose(fast, rec, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_large_roots_and_clusters(seed):
+    rng = np.random.default_rng(3000 + seed)
+    big = rng.choice([-1, 1], 3) * 10.0 ** rng.uniform(1, 4, 3)  # |u| up to 1e4 (phi near pi)
+    cluster = rng.uniform(-2, 2) + np.array([0.0, 2e-3, 5e-3])
+    roots = np.concatenate([big, cluster, [rng.uniform(-0.5, 0.5)]])
+    found = _roots(_poly(roots, [[1.0, 0.2, 1.0]]))
+    # Roots of 1e4 inflate the coefficients: the cluster is determined to ~1e-8 only.
+    for r in roots:
+        assert _has(found, r, 1e-9 if abs(r) > 5 else 1e-7), (r, found)
+
+
+def test_fast_path_decides_large_roots_to_full_precision():
+    decided = 0
+    for seed in range(40):
+        rng = np.random.default_rng(3100 + seed)
+        roots = np.concatenate([rng.choice([-1, 1], 3) * 10.0 ** rng.uniform(1, 4, 3), rng.uniform(-2, 2, 3)])
+        fast = _fast(_poly(roots, [[1.0, 0.2, 1.0], [3.0, 0.0, 1.0]]))
+        if fast is None:
+            continue
+        decided += 1
+        assert len(fast) == len(roots)
+        for r in roots:
+            assert _has(fast, r, 1e-12), (r, fast)
+    assert decided >= 30  # the v = 1/u pieces resolve large roots without the recursion
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_fast_path_never_drops_a_double_or_near_double_root(seed):
+    rng = np.random.default_rng(4000 + seed)
+    r = rng.uniform(-4, 4)
+    if seed % 3 == 0:
+        extra = [[r * r, -2 * r, 1.0]]  # exact double root (as rounded)
+    elif seed % 3 == 1:
+        d = 1e-6
+        extra = [[r * r + d * d, -2 * r, 1.0]]  # complex pair 1e-6 off the axis: a touch
+    else:
+        extra = [[r * r - 1e-12, -2 * r, 1.0]]  # real pair 2e-6 apart
+    others = rng.uniform(-3, 3, 3)
+    c = _poly(others, extra + [[1.0, 0.0, 1.0], [2.0, 1.0, 1.0]])
+    for found in (_roots(c), _recursive(c)):
+        assert _has(found, r, 1e-5), (r, found)
+        for x in others:
+            assert _has(found, x, 1e-9)
+    fast = _fast(c)
+    # The fast path leaves such a point to the recursion, or reports it itself.
+    assert fast is None or _has(fast, r, 1e-5)
+
+
+def test_roots_at_piece_ends_and_zero():
+    # Roots exactly at u = 0, 1, -1 and 1/2 (a double one at 1): at the ends of the fast path's pieces.
+    for roots in ([0.0, 1.0, -1.0, 0.5, 3.0], [0.0, 2.0, 1.0, 1.0], [1.0, -0.25, -7.0]):
+        found = _roots(_poly(roots, [[1.0, 0.0, 1.0]]))
+        for r in roots:
+            assert _has(found, r, 1e-6), (r, found)
+
+
+def test_non_finite_coefficients_leave_the_fast_path():
+    c = np.ones(11)
+    c[3] = np.nan
+    assert _fast(c) is None
+
+
+def _tangency_coeffs(poses, table):
+    """The exact solver's polynomials in u (same construction as exact.solve_pose_exact)."""
+    m = N_SAMPLES
+    samples = np.empty(m)
+    out = []
+    for T in poses:
+        jmax, decided, _inf = continuum_status(np.ascontiguousarray(T), table, samples)
+        if not decided:
+            shifted = samples[(jmax - m // 2 + np.arange(m)) % m]
+            out.append(SAMPLE_TO_POLY @ shifted)
+    return out
+
+
+def test_generic_poses_fast_path_equals_recursion_and_fallback_rate():
+    robot = Transpressor()
+    rng = np.random.default_rng(7)
+    polys = _tangency_coeffs(robot.fk(rng.uniform(-np.pi, np.pi, (2000, 6))), robot.table)
+    fallbacks = 0
+    for c in polys:
+        fast, rec = _fast(c), _recursive(c)
+        if fast is None:
+            fallbacks += 1
+            continue
+        assert len(fast) == len(rec)
+        assert np.allclose(fast, rec, rtol=1e-9, atol=1e-9)
+    print(f"fast path undecided on {fallbacks} of {len(polys)} generic poses")
+    assert fallbacks < len(polys)  # informative; the fast path must at least do the bulk
+
+
+def test_vertical_poses_keep_every_touch_point():
+    # z_E vertical: P has exact double roots, kept by the touch test. real_roots must report
+    # every point the recursion reports (in particular the near-double ones).
+    robot = Transpressor()
+    touches = 0
+    for c in _tangency_coeffs(vertical_poses(200, 11), robot.table):
+        found, rec = _roots(c), _recursive(c)
+        assert len(found) == len(rec)
+        for x in rec:
+            assert _has(found, x, 1e-12)
+        scale = np.polynomial.polynomial.polyval(np.abs(rec), np.abs(c))
+        touches += int(np.sum(np.abs(np.polynomial.polynomial.polyval(rec, c)) <= TOUCH_TOL * scale))
+    assert touches > 100  # the family does exercise near-double roots

@@ -205,7 +205,8 @@ def bernstein_roots(c, out):
             d = depth[top]
             err = errs[top]
             w = 1.0 / (1 << d)  # exact: pieces are dyadic
-            kind = classify(b, err, HULL_TOL * _abs_horner(fa, n, a + w))
+            floor = HULL_TOL * _abs_horner(fa, n, a + w)
+            kind = classify(b, err, floor)
             if kind == DISCARD:
                 continue
             if kind == ROOT:
@@ -234,6 +235,11 @@ def bernstein_roots(c, out):
             errs[top] = e
             errs[top + 1] = e
             top += 2
+            if abs(stack[top - 1, n]) <= e + floor:
+                # Heuristic early exit, for speed only (the recursion is always correct): a
+                # piece that is not monotone with |f| at touch level at its midpoint most
+                # likely holds a near-double root, which no depth would decide.
+                return -1
     _insertion_sort(found, nf)
     nr = 0
     for k in range(nf):
