@@ -7,28 +7,39 @@ well. Such a point may be a double root that rounding turned into a close pair o
 pair; the exact IK relies on it on the vertical ``z_E`` poses, whose tangency polynomial has
 exact double roots.
 
-Fast path (:func:`bernstein_roots`). The real line is ``[-1, 1]`` in ``u`` plus ``[-1, 1]`` in
-``v = 1/u``, i.e. the four polynomials ``p(x)``, ``p(-x)``, ``q(x)``, ``q(-x)`` on ``[0, 1]``
-with ``q(v) = v^n p(1/v)`` (so no root bound is needed and large ``|u|`` is as accurate as
-small). Each is split in halves (:mod:`.descartes`) until every piece is decided:
+Fast path (:func:`bernstein_roots`). The real line is ``|u| <= RHO`` plus ``|u| >= RHO``, i.e.
+the four polynomials ``p(RHO x)``, ``p(-RHO x)``, ``x^n p(RHO / x)``, ``x^n p(-RHO / x)`` on
+``x`` in ``[0, 1]`` (no root bound is needed, and large ``|u|`` is as accurate as small; the
+scaling by ``RHO^k`` is exact). Each is split in halves (:mod:`.descartes`) until every piece is
+decided:
 
-- *discarded* when its Bernstein coefficients prove ``|f| > 2 TOUCH_TOL sum_k |f_k| x^k`` on it
+- *discarded* when its Bernstein coefficients prove ``|f| > 2 TOUCH_TOL sum_k |f_k|`` on it
   (hull property, with the coefficients' rounding-error bound subtracted). The ratio
-  ``|f(x)| / sum_k |f_k| |x|^k`` is the same for ``q`` at ``v`` as for ``p`` at ``u = 1/v``, so
-  this proves no root of ``p`` there and no point that the derivative recursion's touch test
-  (``|p| <= TOUCH_TOL`` times that scale) could report;
+  ``|f(x)| / sum_k |f_k| x^k`` equals the recursion's ``|p(u)| / sum_k |c_k| |u|^k`` at the
+  corresponding ``u`` on every side, so this proves no root of ``p`` there and no point that
+  the touch test (``|p| <= TOUCH_TOL`` times that scale) could report;
 - *discarded* or *one root* when the coefficients strictly increase or decrease by more than
   their error (``f`` proven strictly monotone: no critical point, hence no touch, and at most
   one root) and the end values have proven signs: the root, if the signs differ, is then
-  found by the safeguarded Newton :func:`_refine` to the same tolerance as the recursion.
+  found by the safeguarded Newton :func:`_refine` to the same tolerance as the recursion;
+- *solved* when their differences change sign exactly once, each by more than its error
+  (``f'`` has exactly one root there, proven; only below ``CRIT_DEPTH``, splitting is cheaper
+  above): that critical point is refined, tested and reported exactly as the recursion does
+  at a root of ``p'`` (touch test, then a sign-change root on either monotone side). This
+  decides the near-double roots of the vertical ``z_E`` poses without the recursion. On the
+  ``|u| > RHO`` sides the critical point is that of ``x^n p(RHO / x)``, which sits within
+  rounding-level distance of the one of ``p`` at a near-double root (about 1e-6 relative on
+  the IK families, where the IK polishes each candidate anyway).
 
 Proven (up to the stated rounding-error bounds, which carry a factor 2 of slack): every piece
-so decided holds exactly the roots reported for it and no touch point. Not decided (an end
-value within rounding of 0, a piece still undecided at width ``2^-MAX_DEPTH``, a degree
-outside ``1 .. MAX_FAST_DEGREE``, more than ``MAX_PIECES`` splits, non-finite coefficients): the whole polynomial goes to
-:func:`real_roots_recursive`, so near-double roots, clusters and exact zeros get exactly the
-recursion's answer. The fast path leaves no decision to a heuristic; its only floating-point
-approximations are the refined root values themselves.
+so decided holds exactly the roots reported for it and no other touch point; the floating-point
+approximations are only the refined values themselves. Not decided (an end value within
+rounding of 0, a piece still undecided at width ``2^-MAX_DEPTH``, more than ``MAX_PIECES``
+splits, a degree outside ``1 .. MAX_FAST_DEGREE``, non-finite coefficients, and, as a
+heuristic exit for speed, an undecided piece at depth ``CRIT_DEPTH`` or more with ``|f|`` at
+touch level at its midpoint): the whole polynomial goes to
+:func:`real_roots_recursive`, so triple roots, touching pairs and exact zeros at piece ends get
+exactly the recursion's answer.
 
 Fallback (:func:`real_roots_recursive`). The real roots of ``p^(k)`` split the line into
 intervals on which ``p^(k-1)`` is monotone, so each interval holds at most one root of
@@ -42,7 +53,7 @@ from __future__ import annotations
 
 import numpy as np
 from .._jit import njit
-from .descartes import DISCARD, ROOT, UNDECIDED, classify, split_half, to_bernstein
+from .descartes import DISCARD, ONE_CRITICAL, ROOT, SPLIT, UNDECIDED, classify, inverse_binomials, split_half, to_bernstein
 
 TOUCH_TOL = 1e-8  # |p(x)| / sum|c_k x^k| below this at a critical point counts as a (multiple) root
 EPS = 2.220446049250313e-16
@@ -50,8 +61,16 @@ INTERMEDIATE_XTOL = 1e-9
 # Fast path: a piece is discarded only if |p| / scale exceeds HULL_TOL on it, a margin of 2 over
 # the touch test (whose critical points are themselves found only to INTERMEDIATE_XTOL).
 HULL_TOL = 2.0 * TOUCH_TOL
-MAX_DEPTH = 24  # pieces narrower than 2^-24 of [0, 1] go to the recursion (near-double roots)
-MAX_FAST_DEGREE = 40
+MAX_DEPTH = 24  # a piece still undecided at width 2^-24 sends the polynomial to the recursion
+MAX_FAST_DEGREE = 16  # RHO^k = 9^k / 8^k stays exact in double up to k = 16
+# The fast path splits the line at |u| = RHO and bisects on u = RHO x: u = +-1 (where the z1-axis
+# family has exact roots: psi = +-pi/2 from the largest sample) is then never a piece end,
+# which would leave the signs there undecided. Close to 1, since the polynomial is best
+# conditioned on |u| <= 1 (P is sampled on the circle, its largest sample put at u = infinity).
+RHO = 1.125
+CRIT_DEPTH = 8  # pieces with one critical point are split above this depth, solved from it on
+CRIT_WIDTH = 0.5**CRIT_DEPTH
+MIN_WIDTH = 0.5**MAX_DEPTH
 MAX_PIECES = 256  # per call; more (many close roots, non-finite input) goes to the recursion
 
 
@@ -150,15 +169,6 @@ def real_roots_recursive(c, out):
     return ncrit
 
 
-@njit(cache=True, inline="always")
-def _abs_horner(fa, deg, x):
-    """``sum_k fa[k] x^k`` for ``x >= 0`` (``fa`` holds absolute values): the rounding scale."""
-    v = fa[deg]
-    for k in range(deg - 1, -1, -1):
-        v = v * x + fa[k]
-    return v
-
-
 @njit(cache=True)
 def _insertion_sort(x, n):
     for i in range(1, n):
@@ -170,6 +180,47 @@ def _insertion_sort(x, n):
         x[j + 1] = v
 
 
+@njit(cache=True, inline="always")
+def _to_u(x, side):
+    """``u`` of the point ``x`` of side ``side`` (see :func:`bernstein_roots`)."""
+    if side == 0:
+        return RHO * x
+    if side == 1:
+        return -RHO * x
+    if side == 2:
+        return RHO / x
+    return -RHO / x
+
+
+@njit(cache=True)
+def _piece_roots(f, fd, n, a, w, b, critical, side, found, nf):
+    """Roots (and touch point) on a decided piece ``[a, a + w]`` of side ``side``, appended in ``u``.
+
+    ``critical``: ``f'`` has exactly one root on the piece (``ONE_CRITICAL``); it is refined as
+    the recursion refines the roots of ``p'`` (to :data:`INTERMEDIATE_XTOL`), ``f`` is tested
+    there with the recursion's touch test, and each monotone side gets its sign-change root.
+    Otherwise ``f`` is monotone with one root (``ROOT``). The end signs are proven
+    (:func:`.descartes.classify`); ``f'`` at the ends is ``n (b_1 - b_0) / w`` and
+    ``n (b_n - b_{n-1}) / w``.
+    """
+    hi = a + w
+    if not critical:
+        found[nf] = _to_u(_refine(f, n, a, hi, b[0], b[n], 2.0 * EPS), side)
+        return nf + 1
+    xc = _refine(fd, n - 1, a, hi, n * (b[1] - b[0]) / w, n * (b[n] - b[n - 1]) / w, INTERMEDIATE_XTOL)
+    fc, _d, sc = _horner(f, n, xc)
+    if fc == 0.0 or abs(fc) <= TOUCH_TOL * sc:
+        found[nf] = _to_u(xc, side)
+        nf += 1
+    if fc != 0.0 and (b[0] < 0.0) != (fc < 0.0) and a < xc:
+        found[nf] = _to_u(_refine(f, n, a, xc, b[0], fc, 2.0 * EPS), side)
+        nf += 1
+    if fc != 0.0 and (fc < 0.0) != (b[n] < 0.0) and xc < hi:
+        found[nf] = _to_u(_refine(f, n, xc, hi, fc, b[n], 2.0 * EPS), side)
+        nf += 1
+    return nf
+
+
 @njit(cache=True)
 def bernstein_roots(c, out):
     """Fast path of :func:`real_roots` (see the module docstring): the count, or -1 if not decided.
@@ -177,65 +228,74 @@ def bernstein_roots(c, out):
     On -1, ``out`` holds garbage and the caller must use :func:`real_roots_recursive`.
     """
     n = c.shape[0] - 1
-    f = np.empty(n + 1)
-    fa = np.empty(n + 1)
-    stack = np.empty((MAX_DEPTH + 2, n + 1))
-    start = np.empty(MAX_DEPTH + 2)
-    depth = np.empty(MAX_DEPTH + 2, dtype=np.int64)
-    errs = np.empty(MAX_DEPTH + 2)
-    found = np.empty(n)
+    m = n + 1
+    ns = MAX_DEPTH + 2  # depth-first: at most one pending sibling per level
+    # One allocation for all scratch (this runs once per pose).
+    work = np.empty(ns * m + 3 * ns + 4 * m + 2 * n + 2)
+    stack = work[: ns * m].reshape((ns, m))
+    start = work[ns * m : ns * m + ns]
+    width = work[ns * m + ns : ns * m + 2 * ns]
+    errs = work[ns * m + 2 * ns : ns * m + 3 * ns]
+    o = ns * m + 3 * ns
+    g = work[o : o + m]
+    f = work[o + m : o + 2 * m]
+    fd = work[o + 2 * m : o + 3 * m - 1]
+    found = work[o + 3 * m - 1 : o + 5 * m - 1]
+    rbinom = work[o + 5 * m - 1 :]
+    inverse_binomials(n, rbinom)
     nf = 0
     pieces = 0
+    power = 1.0
+    for j in range(n + 1):
+        g[j] = c[j] * power  # RHO^j is exact (j <= 16); the product rounds once (in to_bernstein's bound)
+        power *= RHO
     for side in range(4):
-        # side 0: p(x), 1: p(-x), 2: q(x), 3: q(-x) with q(v) = v^n p(1/v); x in [0, 1].
+        # side 0: p(RHO x), 1: p(-RHO x), 2: x^n p(RHO / x), 3: x^n p(-RHO / x); x in [0, 1].
+        total = 0.0
         for k in range(n + 1):
-            v = c[k] if side < 2 else c[n - k]
-            if side % 2 == 1 and k % 2 == 1:
+            j = k if side < 2 else n - k
+            v = g[j]
+            if side % 2 == 1 and j % 2 == 1:
                 v = -v
             f[k] = v
-            fa[k] = abs(v)
-        errs[0] = to_bernstein(f, stack[0])
+            total += abs(v)
+        # sum_k |f_k| x^k <= sum_k |f_k| on [0, 1]: the touch scale, bounded once per side.
+        floor = HULL_TOL * total
+        for k in range(n):
+            fd[k] = (k + 1) * f[k + 1]
+        errs[0] = to_bernstein(f, rbinom, stack[0])
         start[0] = 0.0
-        depth[0] = 0
+        width[0] = 1.0
         top = 1
         while top > 0:
             top -= 1
             b = stack[top]
             a = start[top]
-            d = depth[top]
+            w = width[top]  # exact: pieces are dyadic
             err = errs[top]
-            w = 1.0 / (1 << d)  # exact: pieces are dyadic
-            floor = HULL_TOL * _abs_horner(fa, n, a + w)
             kind = classify(b, err, floor)
             if kind == DISCARD:
                 continue
-            if kind == ROOT:
-                if nf >= n:
+            if kind == ONE_CRITICAL and w > CRIT_WIDTH:
+                kind = SPLIT  # cheaper to split on: most such pieces are soon discarded
+            if kind == ROOT or kind == ONE_CRITICAL:
+                if nf + 3 > found.shape[0]:
                     return -1
-                x = _refine(f, n, a, a + w, b[0], b[n], 2.0 * EPS)
-                if side == 0:
-                    found[nf] = x
-                elif side == 1:
-                    found[nf] = -x
-                elif side == 2:
-                    found[nf] = 1.0 / x
-                else:
-                    found[nf] = -1.0 / x
-                nf += 1
+                nf = _piece_roots(f, fd, n, a, w, b, kind == ONE_CRITICAL, side, found, nf)
                 continue
             pieces += 1
-            if kind == UNDECIDED or d >= MAX_DEPTH or pieces > MAX_PIECES:
+            if kind == UNDECIDED or w <= MIN_WIDTH or pieces > MAX_PIECES:
                 return -1
             # Right half in place, left half on top of it (aliasing is safe, see split_half).
             e = split_half(b, err, stack[top + 1], b)
             start[top] = a + 0.5 * w
             start[top + 1] = a
-            depth[top] = d + 1
-            depth[top + 1] = d + 1
+            width[top] = 0.5 * w
+            width[top + 1] = 0.5 * w
             errs[top] = e
             errs[top + 1] = e
             top += 2
-            if abs(stack[top - 1, n]) <= e + floor:
+            if w <= CRIT_WIDTH and abs(stack[top - 1, n]) <= e + floor:
                 # Heuristic early exit, for speed only (the recursion is always correct): a
                 # piece that is not monotone with |f| at touch level at its midpoint most
                 # likely holds a near-double root, which no depth would decide.
