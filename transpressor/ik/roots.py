@@ -32,8 +32,11 @@ decided:
   the IK families, where the IK polishes each candidate anyway).
 
 Proven (up to the stated rounding-error bounds, which carry a factor 2 of slack): every piece
-so decided holds exactly the roots reported for it and no other touch point; the floating-point
-approximations are only the refined values themselves. Not decided (an end value within
+so decided holds exactly the roots reported for it, and a touch point is reported exactly where
+the piece holds a critical point of its ``f`` with ``|f|`` at touch level. For ``|u| < RHO``
+that is the recursion's rule; for ``|u| > RHO`` the critical points are those of
+``x^n p(RHO / x)``, not of ``p``: the same near-double roots, located slightly differently
+(measured within 1e-6 relative). The floating-point approximations are the refined values. Not decided (an end value within
 rounding of 0, a piece still undecided at width ``2^-MAX_DEPTH``, more than ``MAX_PIECES``
 splits, a degree outside ``1 .. MAX_FAST_DEGREE``, non-finite coefficients, and, as a
 heuristic exit for speed, an undecided piece at depth ``CRIT_DEPTH`` or more with ``|f|`` at
