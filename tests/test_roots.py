@@ -182,19 +182,23 @@ def test_fast_path_decides_large_roots_to_full_precision():
     assert decided >= 30  # the v = 1/u pieces resolve large roots without the recursion
 
 
-@pytest.mark.parametrize("seed", range(60))
-def test_fast_path_never_drops_a_double_or_near_double_root(seed):
+def _near_double_case(seed):
+    """A polynomial with a (near-)double root ``r``, three simple roots and two complex pairs."""
     rng = np.random.default_rng(4000 + seed)
     r = rng.uniform(-4, 4)
     if seed % 3 == 0:
         extra = [[r * r, -2 * r, 1.0]]  # exact double root (as rounded)
     elif seed % 3 == 1:
-        d = 1e-6
-        extra = [[r * r + d * d, -2 * r, 1.0]]  # complex pair 1e-6 off the axis: a touch
+        extra = [[r * r + 1e-12, -2 * r, 1.0]]  # complex pair 1e-6 off the axis: a touch
     else:
         extra = [[r * r - 1e-12, -2 * r, 1.0]]  # real pair 2e-6 apart
     others = rng.uniform(-3, 3, 3)
-    c = _poly(others, extra + [[1.0, 0.0, 1.0], [2.0, 1.0, 1.0]])
+    return _poly(others, extra + [[1.0, 0.0, 1.0], [2.0, 1.0, 1.0]]), r, others
+
+
+@pytest.mark.parametrize("seed", range(60))
+def test_fast_path_never_drops_a_double_or_near_double_root(seed):
+    c, r, others = _near_double_case(seed)
     for found in (_roots(c), _recursive(c)):
         assert _has(found, r, 1e-5), (r, found)
         for x in others:
@@ -202,6 +206,12 @@ def test_fast_path_never_drops_a_double_or_near_double_root(seed):
     fast = _fast(c)
     # The fast path leaves such a point to the recursion, or reports it itself.
     assert fast is None or _has(fast, r, 1e-5)
+
+
+def test_fast_path_itself_resolves_most_near_double_roots():
+    # One proven critical point per piece: the touch test runs there, without the recursion.
+    decided = sum(_fast(_near_double_case(seed)[0]) is not None for seed in range(60))
+    assert decided >= 50
 
 
 def test_roots_at_piece_ends_and_zero():
