@@ -7,8 +7,10 @@ tests/oracle.py) that a solver returns, on the first ``--oracle-poses`` poses. T
 minimum of ``--repeat`` runs (the machine may be shared). The speed table puts side by side:
 the naive root step (numpy ``eigvals`` of one 10x10 companion matrix per pose, batched), the
 public ``ik_batch`` end to end on 1 and 2 threads, vertical and ``z1``-axis family poses
-through the default ``method="auto"``, the single call ``robot.ik(T)``, and the cold start
-(first call in a fresh process with an empty ``NUMBA_CACHE_DIR``, so every kernel compiles).
+through the default ``method="auto"``, the single call ``robot.ik(T)``, and the cold start:
+the first call in a fresh process with an empty ``NUMBA_CACHE_DIR`` (its kernels compile),
+the set-up step ``transpressor warm`` on an empty cache (every kernel compiles), and the
+first call in a fresh process after that step (its kernels load from the cache).
 """
 
 from __future__ import annotations
@@ -61,12 +63,25 @@ print(time.perf_counter() - t)
 """
 
 
-def cold_start() -> float:
-    """Seconds from ``import transpressor`` to the first ``ik`` result, every kernel compiled."""
+_WARM = "from transpressor.cli import main; main(['warm'])"
+
+
+def _fresh(script: str, cache: str) -> subprocess.CompletedProcess:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    return subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True)
+
+
+def cold_start() -> tuple[float, float, float]:
+    """Seconds from ``import transpressor`` to the first ``ik`` result in a fresh process:
+    ``(empty cache, the warm step on an empty cache, after the warm step)``."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-        out = subprocess.run([sys.executable, "-c", _COLD], env=env, capture_output=True, text=True, check=True)
-    return float(out.stdout.split()[-1])
+        compiled = float(_fresh(_COLD, cache).stdout.split()[-1])
+    with tempfile.TemporaryDirectory() as cache:
+        t = time.perf_counter()
+        _fresh(_WARM, cache)
+        warm = time.perf_counter() - t
+        loaded = float(_fresh(_COLD, cache).stdout.split()[-1])
+    return compiled, warm, loaded
 
 
 def speed_table(robot, Ts, repeat: int, cold: bool) -> None:
@@ -99,7 +114,10 @@ def speed_table(robot, Ts, repeat: int, cold: bool) -> None:
     gen1, gen2 = per[1][1], per[2][1]
     print(f"\n1 -> 2 threads: {gen1 / gen2:.2f}x; family / generic (2 threads): vertical {per[3][1] / gen2:.2f}, z1 axis {per[4][1] / gen2:.2f}")
     if cold:
-        print(f"cold start (fresh process, empty NUMBA_CACHE_DIR, import to first ik): {cold_start():.1f} s")
+        compiled, warm, loaded = cold_start()
+        print(f"cold start, empty NUMBA_CACHE_DIR (fresh process, import to first ik, compiles): {compiled:.1f} s")
+        print(f"warm step on an empty cache (transpressor warm, every kernel, ./run set-up): {warm:.1f} s")
+        print(f"cold start after the warm step (fresh process, import to first ik, cache load): {loaded:.1f} s")
 
 
 def main() -> None:

@@ -219,6 +219,31 @@ def main(debug: bool) -> None:
     """
 
 
+@main.command("warm")
+@click.option("--force", is_flag=True, help="Run every kernel again even if the cache is marked warm (then they load).")
+def warm_cmd(force: bool) -> None:
+    """Compile every numba kernel into the on-disk cache now, so that the first IK call of
+    each later process loads it (under a second) instead of compiling (about 30 s).
+
+    Once per version of the kernels' sources; ./run does it at set-up. The cache is
+    NUMBA_CACHE_DIR or ~/.cache/transpressor. Progress goes to stderr, one line per step.
+    """
+    from . import _jit
+    from .warm import warm
+
+    def progress(line: str) -> None:
+        click.echo(f"warm: {line}", err=True)
+
+    report = warm(progress, force=force)
+    if report["skipped"]:
+        click.echo(f"warm: kernels already compiled in {_jit.CACHE_DIR} (--force to run them again)", err=True)
+    else:
+        click.echo(
+            f"warm: {report['compiled']} kernels compiled, {report['loaded']} loaded, in {report['seconds']:.0f} s; cache {_jit.CACHE_DIR}",
+            err=True,
+        )
+
+
 @main.command()
 @robot_options
 def info(robot: Transpressor) -> None:
