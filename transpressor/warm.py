@@ -61,7 +61,8 @@ def _steps() -> list[tuple[str, Callable[[], object]]]:
             return robot.ik_batch(Ts, threads=threads, **kw)
         from .ik import drivers
 
-        return drivers.solve_batch_parallel(Ts, robot.table, kw.get("method") != "sampling", kw.get("method") == "sampling", 50)
+        sampling = kw.get("method") == "sampling"  # as batch._solve_chunk calls them
+        return drivers.compact_all(*drivers.solve_batch_parallel(Ts, robot.table, not sampling, sampling, 50)[:5])
 
     def arrays(method):
         if parallel:
