@@ -72,6 +72,25 @@ def tangency_terms(TE, phi, a2, d4, a5, d1):
     return tangency_terms_cs(TE, np.cos(phi), np.sin(phi), a2, d4, a5, d1)
 
 
+@njit(cache=True, inline="always")
+def tangency_parts(px, py, h, tx, ty, tz, a2, d4):
+    """``(ok, u, v, scale)`` with ``G_sigma = u + sigma v`` (see :func:`tangency_branch`) from a
+    point of ``S`` and its tangent (:func:`circle_frame`): one evaluation serves both signs."""
+    L2 = px * px + py * py + h * h
+    rho = np.sqrt(px * px + py * py)
+    tc = tx * px + ty * py + tz * h
+    k = (L2 + d4 * d4 - a2 * a2) / (2.0 * d4)
+    disc = L2 - k * k
+    if disc < -1e-12 * L2:
+        return False, 0.0, 0.0, 0.0
+    root = np.sqrt(max(disc, 0.0))
+    u = k * tc * rho
+    v = root * (L2 * tz - h * tc)
+    # Scale from |tc| <= |p| and |tz| <= 1, so that it does not vanish with tc (vertical z_E).
+    lp = np.sqrt(L2)
+    return True, u, v, abs(k) * rho * lp + root * (L2 + abs(h) * lp) + 1e-300
+
+
 @njit(cache=True)
 def tangency_branch(TE, phi, sigma, a2, d4, a5, d1):
     """Unsquared tangency ``G_sigma = K tc rho + sigma sqrt(L2 - K^2) (L2 tz - h tc)`` and its scale.
@@ -81,19 +100,8 @@ def tangency_branch(TE, phi, sigma, a2, d4, a5, d1):
     ``ok`` is false where ``p5`` is out of the 3R chain's reach.
     """
     px, py, h, tx, ty, tz = circle_frame(TE, phi, a5, d1)
-    L2 = px * px + py * py + h * h
-    rho = np.sqrt(px * px + py * py)
-    tc = tx * px + ty * py + tz * h
-    k = (L2 + d4 * d4 - a2 * a2) / (2.0 * d4)
-    disc = L2 - k * k
-    if disc < -1e-12 * L2:
-        return False, 0.0, 0.0
-    root = np.sqrt(max(disc, 0.0))
-    u = k * tc * rho
-    v = root * (L2 * tz - h * tc)
-    # Scale from |tc| <= |p| and |tz| <= 1, so that it does not vanish with tc (vertical z_E).
-    lp = np.sqrt(L2)
-    return True, u + sigma * v, abs(k) * rho * lp + root * (L2 + abs(h) * lp) + 1e-300
+    ok, u, v, scale = tangency_parts(px, py, h, tx, ty, tz, a2, d4)
+    return ok, u + sigma * v, scale
 
 
 def tangency_poly(TE, phi, a2: float, d4: float, a5: float, d1: float = 0.0) -> np.ndarray:

@@ -26,7 +26,12 @@ from .sampling import solve_pose_sampling
 @njit(cache=True)
 def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
     """One pose into ``Q``/``R``/``C`` (name codes, -1: none) and its labels into ``L`` (if
-    ``labels``); returns ``(count, infinite, family)``. ``fr`` is a (7, 4, 4) work array."""
+    ``labels``); returns ``(count, infinite, family)``. ``fr`` is a (7, 4, 4) work array.
+
+    The exact and sampling kernels write the labels as they store each solution (always), from
+    the frames of its verifying forward kinematics: the same bits as :func:`.labels.labels_into`
+    on the stored row, without a second forward kinematics.
+    """
     fam = 0
     if closed:
         fam = family_code(TE, FAMILY_TOL)
@@ -39,13 +44,13 @@ def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
                 fam = 0
     if fam != 0:
         count, infinite = solve_closed_pose(TE, table, fam, Q, R, C)
+        if labels:
+            for i in range(count):
+                labels_into(Q[i], table, L[i], fr)
     elif sampling:
-        count, infinite = solve_pose_sampling(TE, table, n, Q, R)
+        count, infinite = solve_pose_sampling(TE, table, n, Q, R, L)
     else:
-        count, infinite = solve_pose_exact(TE, table, Q, R)
-    if labels:
-        for i in range(count):
-            labels_into(Q[i], table, L[i], fr)
+        count, infinite = solve_pose_exact(TE, table, Q, R, L)
     return count, infinite, fam
 
 

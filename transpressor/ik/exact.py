@@ -5,8 +5,16 @@ Per pose (paper Sect. 3.2, made exact): every real root ``phi`` of ``P`` (see
 a multiple root more than one branch can hold; the points where ``S`` meets the
 ``z1`` axis are added and solved with ``theta1`` fixed by the tangency condition
 itself (there ``P`` vanishes but ``p5`` does not determine ``theta1``). Each
-candidate gets its wrist angles in closed form and is Newton-polished; only those
-reaching the pose to :data:`~.polish.RESIDUAL_TOL` are kept.
+candidate gets its wrist angles in closed form and is verified by forward kinematics
+(Newton-polished only when that misses :data:`~.polish.STOP_TOL`); only those reaching the
+pose to :data:`~.polish.RESIDUAL_TOL` are kept, with their configuration labels
+(:mod:`.labels`) computed from the verifying frames.
+
+Cost per solution (the kernel's part outside the root isolation): one ``cos``/``sin`` of the
+circle angle per root, one planar 2R solve per root and elbow sign (shared by both shoulders,
+which are the same elbow and wrist points), the wrist's ``atan2``s, and one forward kinematics
+whose ``cos``/``sin`` of ``theta4, theta5`` come from the wrist; the secant refinement of a
+root runs only while ``G`` is above rounding.
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ from numba import prange
 
 from .._jit import njit
 
-from ..dh import frames_into
+from ..dh import dh_step, frames_cs_into
 from .circle import (
     N_SAMPLES,
     SAMPLE_COS,
@@ -26,13 +34,15 @@ from .circle import (
     circle_frame,
     circle_frame_cs,
     tangency_branch,
+    tangency_parts,
     tangency_terms_cs,
 )
 from .continua import REACH_REL_TOL, axis_point_continuum, chain_reaches
-from .polish import RESIDUAL_TOL, newton_polish
-from .regional import planar_2r, regional_branch, z4_axis
+from .labels import labels_from_frames
+from .polish import RESIDUAL_TOL, STOP_TOL, newton_polish, pose_residual
+from .regional import planar_2r, planar_2r_z4, regional_branch, shoulder_flip, z4_axis
 from .roots import real_roots
-from .wrist import wrist_angles
+from .wrist import wrist_angles_cs
 
 MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
 BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
@@ -43,6 +53,11 @@ POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes i
 # P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
 # configurations reaches the pose to within the residual tolerance. Above it, P is accurate.
 CONTINUUM_ZERO = 1e-24
+# |G_sigma| below this times its scale is rounding noise (G's terms are bounded by the scale and
+# each carries a few ulps): a secant step from there cannot improve the root, so none is taken.
+# Above it (a root of the squared P near a double root is only sqrt(eps)-accurate) the refinement
+# runs as before.
+ROOT_NOISE = 8 * 2.220446049250313e-16
 
 
 @njit(cache=True, inline="always")
@@ -70,69 +85,106 @@ def find_row(q, Q, count, tol):
 
 
 @njit(cache=True)
-def add_solution(q, res, Q, R, count):
-    """Wrap, de-duplicate and store a verified solution; returns the new count."""
-    for i in range(6):
-        q[i] = _wrap(q[i])
-    j = find_row(q, Q, count, SAME_TOL)
+def add_solution(q, res, fr, cs, table, Q, R, L, count, dedup):
+    """Store a verified, wrapped solution ``q`` with its labels (replacing a row within
+    :data:`SAME_TOL` if ``dedup`` and ``res`` is smaller); returns the new count.
+
+    ``fr``/``cs`` are the frames and joint ``(cos, sin)`` of exactly ``q`` (the verifying forward
+    kinematics), so the labels equal :func:`.labels.labels_into` on the stored row.
+    """
+    j = find_row(q, Q, count, SAME_TOL) if dedup else -1
     if j >= 0:
-        if res < R[j]:
-            Q[j, :] = q
-            R[j] = res
-        return count
-    if count < Q.shape[0]:
-        Q[count, :] = q
-        R[count] = res
+        if res >= R[j]:
+            return count
+    elif count < Q.shape[0]:
+        j = count
         count += 1
+    else:
+        return count
+    Q[j, :] = q
+    R[j] = res
+    labels_from_frames(fr, cs[0, 0], cs[0, 1], cs[1, 0], cs[1, 1], cs[2, 0], cs[2, 1], cs[3, 0], cs[4, 1], table, L[j])
     return count
 
 
+@njit(cache=True, inline="always")
+def _joint_cs(cs, i, q, t, c, s):
+    """``cs[i] = (cos, sin)(q[i])``, reusing ``(c, s) = (cos, sin)(t)`` when wrapping left ``t`` as is."""
+    if q[i] == t:
+        cs[i, 0] = c
+        cs[i, 1] = s
+    else:
+        cs[i, 0] = np.cos(q[i])
+        cs[i, 1] = np.sin(q[i])
+
+
 @njit(cache=True)
-def try_arm(t1, t2, t3, TE, table, Q, R, count, fr):
-    """Complete ``(t1, t2, t3)`` with the wrist, polish, and keep it if it reaches ``TE``."""
-    q = np.zeros(6)
-    q[0] = t1
-    q[1] = t2
-    q[2] = t3
-    frames_into(q, table, fr, 3)
-    t4, t5, t6 = wrist_angles(fr[3], TE, table[3, 0], table[4, 1])
-    q[3] = t4
-    q[4] = t5
-    q[5] = t6
+def try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q):
+    """Complete ``(t1, t2, t3)`` with the wrist, verify (polish if needed), and keep it if it reaches ``TE``.
+
+    ``fr`` (7, 4, 4), ``cs`` (6, 2) and ``q`` (6,) are work arrays. The angles are wrapped before
+    the forward kinematics, so the residual and the labels belong to the very row stored.
+    """
+    q[0] = _wrap(t1)
+    q[1] = _wrap(t2)
+    q[2] = _wrap(t3)
+    frames_cs_into(q, table, fr, cs, 3)
+    t4, t5, t6, c4, s4, c5, s5 = wrist_angles_cs(fr[3], TE, table[3, 0], table[4, 1])
+    q[3] = _wrap(t4)
+    q[4] = _wrap(t5)
+    q[5] = _wrap(t6)
     if find_row(q, Q, count, 1e-6) >= 0:
-        return count  # already found from another root or branch: skip the polish
-    q, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
+        return count  # already found from another root or branch: skip the verification
+    # The verifying forward kinematics: the arm's frames are those of the wrist step above.
+    _joint_cs(cs, 3, q, t4, c4, s4)
+    _joint_cs(cs, 4, q, t5, c5, s5)
+    cs[5, 0] = np.cos(q[5])
+    cs[5, 1] = np.sin(q[5])
+    for i in range(3, 6):
+        dh_step(fr, i, cs[i, 0], cs[i, 1], table)
+    res = pose_residual(fr[6], TE)
+    if res <= STOP_TOL:
+        # The common case: exact as it is. Not within 1e-6 of a stored row (checked above), so a new one.
+        return add_solution(q, res, fr, cs, table, Q, R, L, count, False)
+    # Rare (about 1 candidate in 1000): Newton, then the frames of the wrapped result.
+    qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)  # q itself is not changed
+    for i in range(6):
+        q[i] = _wrap(qp[i])
+    frames_cs_into(q, table, fr, cs, 6)
+    res = pose_residual(fr[6], TE)
     if res <= RESIDUAL_TOL:
-        count = add_solution(q, res, Q, R, count)
+        count = add_solution(q, res, fr, cs, table, Q, R, L, count, True)
     return count
 
 
+@njit(cache=True, inline="always")
+def _after(a, b):
+    """Row ``a`` comes after row ``b`` lexicographically (ties within 1e-9 go on to the next joint)."""
+    for k in range(6):
+        if a[k] > b[k] + 1e-9:
+            return True
+        if a[k] < b[k] - 1e-9:
+            return False
+    return False
+
+
 @njit(cache=True)
-def sort_solutions(Q, R, count):
-    """Deterministic lexicographic order (insertion sort; at most 16 rows)."""
+def sort_solutions(Q, R, L, count):
+    """Deterministic lexicographic order of the rows, residuals and labels (insertion sort by
+    swaps, no allocation; at most 16 rows)."""
     for i in range(1, count):
-        qi = Q[i].copy()
-        ri = R[i]
-        j = i - 1
-        while j >= 0:
-            larger = False
+        j = i
+        while j > 0 and _after(Q[j - 1], Q[j]):
             for k in range(6):
-                if Q[j, k] > qi[k] + 1e-9:
-                    larger = True
-                    break
-                if Q[j, k] < qi[k] - 1e-9:
-                    break
-            if not larger:
-                break
-            Q[j + 1] = Q[j]
-            R[j + 1] = R[j]
+                Q[j - 1, k], Q[j, k] = Q[j, k], Q[j - 1, k]
+            R[j - 1], R[j] = R[j], R[j - 1]
+            for k in range(4):
+                L[j - 1, k], L[j, k] = L[j, k], L[j - 1, k]
             j -= 1
-        Q[j + 1] = qi
-        R[j + 1] = ri
 
 
 @njit(cache=True)
-def solve_on_axis(phi, TE, table, Q, R, count, fr):
+def solve_on_axis(phi, TE, table, Q, R, L, count, fr, cs, q):
     """Candidates with ``p5`` on the ``z1`` axis; returns the new count.
 
     The continuum at such a point (arm along the axis) is decided before, by
@@ -159,8 +211,8 @@ def solve_on_axis(phi, TE, table, Q, R, count, fr):
         ratio = min(1.0, max(-1.0, ratio))
         base = np.arctan2(B, A)
         off = np.arccos(ratio)
-        count = try_arm(base + off, t2, t3, TE, table, Q, R, count, fr)
-        count = try_arm(base - off, t2, t3, TE, table, Q, R, count, fr)
+        count = try_arm(base + off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+        count = try_arm(base - off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 
@@ -244,74 +296,129 @@ def branch_tangency(TE, phi, s, e, a2, d4, a5, d1):
 
 
 @njit(cache=True)
-def refine_root(TE, phi, sigma, a2, d4, a5, d1):
-    """A few secant steps on ``G_sigma`` from a root of the squared ``P`` (exact to rounding)."""
-    ok, g0, _m = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
+def refine_root(TE, phi, g0, sigma, a2, d4, a5, d1):
+    """Secant steps on ``G_sigma`` from a root ``phi`` of the squared ``P`` (exact to rounding)
+    with ``G_sigma(phi) = g0`` above rounding level; at most 5, stopping once ``|G|`` is at
+    rounding level (:data:`ROOT_NOISE`). Returns the angle of least ``|G|`` seen."""
     x0 = phi
     x1 = phi + 1e-7
     best, gbest = phi, abs(g0)
     for _ in range(5):
-        ok, g1, _m = tangency_branch(TE, x1, sigma, a2, d4, a5, d1)
+        ok, g1, m1 = tangency_branch(TE, x1, sigma, a2, d4, a5, d1)
         if not ok:
             break
         if abs(g1) < gbest:
             best, gbest = x1, abs(g1)
-        if g1 == g0 or g1 == 0.0:
+        if g1 == g0 or abs(g1) <= ROOT_NOISE * m1:
             break
         x0, x1, g0 = x1, x1 - g1 * (x1 - x0) / (g1 - g0), g1
     return best
 
 
+@njit(cache=True, inline="always")
+def arm_tangency(px, py, h, tx, ty, tz, e, a2, d4):
+    """``(ok, z4 . t, t1, t2, t3)`` of branch ``(s = +1, e)`` at a point of ``S`` with tangent ``t``.
+
+    The same test as :func:`branch_tangency`, with ``z_4`` from the planar geometry
+    (:func:`.regional.planar_2r_z4`) instead of ``sin``/``cos`` of the angles just found; it
+    holds for the shoulder flip of the solution as well (same elbow and wrist points).
+    """
+    rho = np.sqrt(px * px + py * py)
+    t1 = np.arctan2(py, px)
+    ok, t2, t3, ex, ez = planar_2r_z4(rho, h, e, a2, d4)
+    if not ok:
+        return False, 0.0, 0.0, 0.0, 0.0
+    # z4 = (ex x2 + ez z1) / |(ex, ez)| with x2 = (cos t1, sin t1, 0) = (px, py, 0) / rho.
+    if rho > 0.0:
+        horiz = (px * tx + py * ty) / rho
+    else:
+        horiz = np.cos(t1) * tx + np.sin(t1) * ty
+    n = np.sqrt(ex * ex + ez * ez)
+    return True, (ex * horiz + ez * tz) / n, t1, t2, t3
+
+
 @njit(cache=True)
-def solve_generic(phi, TE, table, Q, R, count, fr):
-    """Back-substitute one circle angle into every shoulder/elbow branch that holds there."""
+def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
+    """Back-substitute the circle angle ``phi0 + 2 atan(u)`` (a root ``u`` of the tangency
+    polynomial; ``c0, s0`` the cos and sin of ``phi0``) into every shoulder/elbow branch that
+    holds there."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    # cos and sin of phi = phi0 + psi from the half-angle tangent u = tan(psi / 2): no trig.
+    w = 1.0 / (1.0 + u * u)
+    cp = (1.0 - u * u) * w
+    sp = 2.0 * u * w
+    px, py, h, tx, ty, tz = circle_frame_cs(TE, c0 * cp - s0 * sp, s0 * cp + c0 * sp, a5, d1)
+    ok, gu, gv, mag = tangency_parts(px, py, h, tx, ty, tz, a2, d4)
+    if not ok:
+        return count
     for sigma in (1.0, -1.0):
-        ok, g, mag = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
-        if not ok or abs(g) > BRANCH_TOL * mag:
+        g = gu + sigma * gv
+        if abs(g) > BRANCH_TOL * mag:
             continue
-        x = refine_root(TE, phi, sigma, a2, d4, a5, d1)
+        if abs(g) <= ROOT_NOISE * mag:
+            # The usual case: G_sigma is at rounding level already, no secant step can improve it.
+            bx, by, bh, btx, bty, btz = px, py, h, tx, ty, tz
+        else:
+            x = refine_root(TE, phi0 + 2.0 * np.arctan(u), g, sigma, a2, d4, a5, d1)
+            bx, by, bh, btx, bty, btz = circle_frame(TE, x, a5, d1)
         # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
         # square root in the 3R chain); tests check this pairing against all four branches.
-        for s in (1.0, -1.0):
-            ok, g, t1, t2, t3 = branch_tangency(TE, x, s, -sigma * s, a2, d4, a5, d1)
-            if ok and abs(g) <= BRANCH_TOL:
-                count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
+        # Both are one planar solve: (s, e) = (1, -sigma) and its shoulder flip (-1, sigma).
+        ok, g, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
+        if ok and abs(g) <= BRANCH_TOL:
+            count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+            f1, f2, f3 = shoulder_flip(t1, t2, t3)
+            count = try_arm(f1, f2, f3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 
+# Layout of the one float work array of solve_pose_exact (one allocation per pose, not seven).
+_W_SAMPLES = 0
+_W_COEFFS = _W_SAMPLES + N_SAMPLES
+_W_ROOTS = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
+_W_CS = _W_FRAMES + 7 * 4 * 4
+_W_Q = _W_CS + 6 * 2
+_W_SIZE = _W_Q + 6
+
+
 @njit(cache=True)
-def solve_pose_exact(TE, table, Q, R):
-    """All IKS of one pose into ``Q`` (rows) and ``R`` (residuals); returns ``(count, infinite)``."""
+def solve_pose_exact(TE, table, Q, R, L):
+    """All IKS of one pose into ``Q`` (rows), ``R`` (residuals) and ``L`` (labels, (32, 4) int8,
+    :mod:`.labels`); returns ``(count, infinite)``."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
-    fr = np.empty((7, 4, 4))
     dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
     if dist > (a2 + d4 + a5) * (1.0 + 1e-12):
         return 0, False
     m = N_SAMPLES
-    samples = np.empty(m)
+    nc = SAMPLE_TO_POLY.shape[0]
+    work = np.empty(_W_SIZE)
+    samples = work[_W_SAMPLES : _W_SAMPLES + m]
     jmax, decided, infinite = continuum_status(TE, table, samples)
     if decided:
         return 0, infinite
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
-    shifted = np.empty(m)
-    for k in range(m):
-        shifted[k] = samples[(jmax - m // 2 + k) % m]
-    coeffs = np.zeros(SAMPLE_TO_POLY.shape[0])
-    for i in range(SAMPLE_TO_POLY.shape[0]):
+    coeffs = work[_W_COEFFS : _W_COEFFS + nc]
+    for i in range(nc):
+        acc = 0.0
         for k in range(m):
-            coeffs[i] += SAMPLE_TO_POLY[i, k] * shifted[k]
-    roots = np.empty(2 * coeffs.shape[0])
+            acc += SAMPLE_TO_POLY[i, k] * samples[(jmax - m // 2 + k) % m]
+        coeffs[i] = acc
+    roots = work[_W_ROOTS : _W_ROOTS + 2 * nc]
     nroots = real_roots(coeffs, roots)
+    fr = work[_W_FRAMES : _W_FRAMES + 7 * 4 * 4].reshape((7, 4, 4))
+    cs = work[_W_CS : _W_CS + 6 * 2].reshape((6, 2))
+    q = work[_W_Q : _W_Q + 6]
+    # phi0 = 2 pi jmax / m - pi: its cos and sin are minus those of sample jmax.
+    c0, s0 = -SAMPLE_COS[jmax], -SAMPLE_SIN[jmax]
     count = 0
     for k in range(nroots):
-        phi = phi0 + 2.0 * np.arctan(roots[k])
-        count = solve_generic(phi, TE, table, Q, R, count, fr)
+        count = solve_generic(phi0, c0, s0, roots[k], TE, table, Q, R, L, count, fr, cs, q)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
     for k in range(ncross):
-        count = solve_on_axis(crossings[k], TE, table, Q, R, count, fr)
-    sort_solutions(Q, R, count)
+        count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
+    sort_solutions(Q, R, L, count)
     return count, False
 
 
@@ -330,8 +437,9 @@ def alloc_outputs(n):
 def solve_batch_exact(Ts, table):
     """Batch driver: ``(N, 4, 4)`` poses -> ``(Q (N, 32, 6), R (N, 32), count (N,), infinite (N,))``."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    L = np.empty((MAX_SOL, 4), dtype=np.int8)  # the labels are not part of these outputs
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k], L)
     return Q, R, cnt, inf
 
 
@@ -341,7 +449,7 @@ def solve_batch_exact_parallel(Ts, table):
     every pose is solved by the same serial code into its own rows)."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in prange(Ts.shape[0]):
-        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
         cnt[k] = c
         inf[k] = i
     return Q, R, cnt, inf

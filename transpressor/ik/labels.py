@@ -27,13 +27,17 @@ def _sign(x, tol):
     return 0 if abs(x) <= tol else (1 if x > 0 else -1)
 
 
-@njit(cache=True)
-def labels_into(q, table, out, fr):
-    """Labels of one solution ``q`` (6,) into ``out`` (4,) int8; ``fr`` is a (7, 4, 4) work array."""
+@njit(cache=True, inline="always")
+def labels_from_frames(fr, c1, s1, c2, s2, c3, s3, c4, s5, table, out):
+    """Labels into ``out`` (4,) int8 from the frames ``fr[0..4]`` of a solution and the
+    cosines and sines of its joint angles the frames were built from.
+
+    The IK kernel calls this with the frames of its verifying forward kinematics, so the labels
+    cost no trigonometry; :func:`labels_into` computes the same inputs from ``q`` the same way
+    (:func:`.dh.frames_into`), so both give the same labels for the same ``q``, bit for bit.
+    """
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     scale = a2 + d4 + a5
-    frames_into(q, table, fr, 4)
-    c1, s1 = np.cos(q[0]), np.sin(q[0])
     p3x, p3y, p3z = fr[2, 0, 3], fr[2, 1, 3], fr[2, 2, 3] - d1
     p5x, p5y, p5z = fr[4, 0, 3], fr[4, 1, 3], fr[4, 2, 3] - d1
     rho5 = np.sqrt(p5x * p5x + p5y * p5y)
@@ -46,10 +50,18 @@ def labels_into(q, table, out, fr):
     r3 = hx * p3x + hy * p3y
     r5 = hx * p5x + hy * p5y
     out[1] = _sign(r5 * p3z - p5z * r3, 1e-9 * scale * scale)
-    c3 = np.cos(q[2])
-    b = bracket(np.cos(q[1]), np.sin(q[1]), c3, np.sin(q[2]), np.cos(q[3]), np.sin(q[4]), a2, d4, a5)
+    b = bracket(c2, s2, c3, s3, c4, s5, a2, d4, a5)
     out[2] = _sign(c3, SINGULAR_TOL)
     out[3] = _sign(b, SINGULAR_TOL * scale * scale)
+
+
+@njit(cache=True)
+def labels_into(q, table, out, fr):
+    """Labels of one solution ``q`` (6,) into ``out`` (4,) int8; ``fr`` is a (7, 4, 4) work array."""
+    frames_into(q, table, fr, 4)
+    labels_from_frames(
+        fr, np.cos(q[0]), np.sin(q[0]), np.cos(q[1]), np.sin(q[1]), np.cos(q[2]), np.sin(q[2]), np.cos(q[3]), np.sin(q[4]), table, out
+    )
 
 
 @njit(cache=True)

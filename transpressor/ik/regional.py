@@ -16,30 +16,48 @@ from .._jit import njit
 AXIS_TOL = 1e-9  # |rho| below this (times the arm's scale) counts as "on the z1 axis"
 
 
+@njit(cache=True, inline="always")
+def planar_2r_z4(rho_s, h, e, a2, d4):
+    """:func:`planar_2r` and ``p5 - p3`` in the arm plane: ``(ok, theta2, theta3, ex, ez)``.
+
+    ``(ex, ez) / d4`` is ``z_4 = (-s23, c23)`` without the rounding of ``sin``/``cos`` of
+    ``theta2 + theta3`` (the exact solver's tangency test, :func:`.exact.arm_tangency`).
+    """
+    L2 = rho_s * rho_s + h * h
+    L = np.sqrt(L2)
+    if L < 1e-300:
+        return False, 0.0, 0.0, 0.0, 0.0
+    cb = (a2 * a2 + L2 - d4 * d4) / (2.0 * a2 * L)
+    if cb > 1.0:
+        if cb > 1.0 + 1e-12:
+            return False, 0.0, 0.0, 0.0, 0.0
+        cb = 1.0
+    elif cb < -1.0:
+        if cb < -1.0 - 1e-12:
+            return False, 0.0, 0.0, 0.0, 0.0
+        cb = -1.0
+    t2 = np.arctan2(h, rho_s) + e * np.arccos(cb)
+    ex = rho_s - a2 * np.cos(t2)
+    ez = h - a2 * np.sin(t2)
+    t23 = np.arctan2(-ex, ez)  # z4 = (-s23, c23) = (p5 - p3) / d4
+    return True, t2, t23 - t2, ex, ez
+
+
 @njit(cache=True)
 def planar_2r(rho_s, h, e, a2, d4):
     """Solve the planar chain for ``(theta2, theta3)``; returns ``(ok, theta2, theta3)``.
 
     ``rho_s`` is the signed horizontal coordinate of ``p5`` along ``x_2``.
     """
-    L2 = rho_s * rho_s + h * h
-    L = np.sqrt(L2)
-    if L < 1e-300:
-        return False, 0.0, 0.0
-    cb = (a2 * a2 + L2 - d4 * d4) / (2.0 * a2 * L)
-    if cb > 1.0:
-        if cb > 1.0 + 1e-12:
-            return False, 0.0, 0.0
-        cb = 1.0
-    elif cb < -1.0:
-        if cb < -1.0 - 1e-12:
-            return False, 0.0, 0.0
-        cb = -1.0
-    t2 = np.arctan2(h, rho_s) + e * np.arccos(cb)
-    ex = rho_s - a2 * np.cos(t2)
-    ez = h - a2 * np.sin(t2)
-    t23 = np.arctan2(-ex, ez)  # z4 = (-s23, c23) = (p5 - p3) / d4
-    return True, t2, t23 - t2
+    ok, t2, t3, _ex, _ez = planar_2r_z4(rho_s, h, e, a2, d4)
+    return ok, t2, t3
+
+
+@njit(cache=True, inline="always")
+def shoulder_flip(t1, t2, t3):
+    """The shoulder flip ``(t1 + pi, pi - t2, pi - t3)`` of a 3R solution (Remark 1), ``t1`` kept
+    in ``(-pi, pi]``: the same elbow and wrist points, hence the same ``z_4``."""
+    return (t1 + np.pi if t1 <= 0.0 else t1 - np.pi), np.pi - t2, np.pi - t3
 
 
 @njit(cache=True)
@@ -47,13 +65,14 @@ def regional_branch(px, py, h, s, e, a2, d4):
     """One branch ``(s, e)`` for ``p5 - d1 e_z = (px, py, h)``; returns ``(ok, t1, t2, t3)``."""
     rho = np.sqrt(px * px + py * py)
     t1 = np.arctan2(py, px)
-    if s < 0:
+    if s > 0:
+        ok, t2, t3 = planar_2r(rho, h, e, a2, d4)
+        return ok, t1, t2, t3
+    ok, t2, t3 = planar_2r(rho, h, -e, a2, d4)
+    if ok:
+        t1, t2, t3 = shoulder_flip(t1, t2, t3)
+    else:
         t1 = t1 + np.pi if t1 <= 0.0 else t1 - np.pi
-    ok, t2, t3 = planar_2r(s * rho, h, e, a2, d4) if s > 0 else planar_2r(rho, h, -e, a2, d4)
-    if ok and s < 0:
-        # Shoulder flip of the solution (t1, t2, t3) -> (t1 + pi, pi - t2, pi - t3) (Remark 1).
-        t2 = np.pi - t2
-        t3 = np.pi - t3
     return ok, t1, t2, t3
 
 

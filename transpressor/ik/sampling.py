@@ -17,17 +17,20 @@ from numba import prange
 from .._jit import njit
 
 from .circle import N_SAMPLES
-from .exact import alloc_outputs, branch_tangency, continuum_status, sort_solutions, try_arm
+from .exact import MAX_SOL, alloc_outputs, branch_tangency, continuum_status, sort_solutions, try_arm
 
 
 @njit(cache=True)
-def solve_pose_sampling(TE, table, n, Q, R):
-    """IKS of one pose into ``Q``/``R``; returns ``(count, infinite)``."""
+def solve_pose_sampling(TE, table, n, Q, R, L):
+    """IKS of one pose into ``Q``/``R`` and their labels into ``L`` (as :func:`.exact.solve_pose_exact`);
+    returns ``(count, infinite)``."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     _jmax, decided, infinite = continuum_status(TE, table, np.empty(N_SAMPLES))
     if decided:
         return 0, infinite
     fr = np.empty((7, 4, 4))
+    cs = np.empty((6, 2))
+    q = np.empty(6)
     count = 0
     g = np.empty(n)
     okv = np.empty(n, dtype=np.bool_)
@@ -55,8 +58,8 @@ def solve_pose_sampling(TE, table, n, Q, R):
                         hi = mid
                 ok, gm, t1, t2, t3 = branch_tangency(TE, 0.5 * (lo + hi), s, e, a2, d4, a5, d1)
                 if ok:
-                    count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
-    sort_solutions(Q, R, count)
+                    count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+    sort_solutions(Q, R, L, count)
     return count, False
 
 
@@ -64,8 +67,9 @@ def solve_pose_sampling(TE, table, n, Q, R):
 def solve_batch_sampling(Ts, table, n):
     """Batch driver with the same outputs as :func:`.exact.solve_batch_exact`."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    L = np.empty((MAX_SOL, 4), dtype=np.int8)  # the labels are not part of these outputs
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+        cnt[k], inf[k] = solve_pose_sampling(Ts[k], table, n, Q[k], R[k], L)
     return Q, R, cnt, inf
 
 
@@ -74,7 +78,7 @@ def solve_batch_sampling_parallel(Ts, table, n):
     """:func:`solve_batch_sampling` with the poses spread over numba's threads (bit-identical)."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in prange(Ts.shape[0]):
-        c, i = solve_pose_sampling(Ts[k], table, n, Q[k], R[k])
+        c, i = solve_pose_sampling(Ts[k], table, n, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
         cnt[k] = c
         inf[k] = i
     return Q, R, cnt, inf

@@ -16,6 +16,15 @@ from .._jit import njit
 @njit(cache=True)
 def wrist_angles(T4, TE, d4, a5):
     """``(theta4, theta5, theta6)`` placing joints 4-6 so that ``T_7`` is as close to ``T_E`` as ``T_4`` allows."""
+    t4, t5, t6, _c4, _s4, _c5, _s5 = wrist_angles_cs(T4, TE, d4, a5)
+    return t4, t5, t6
+
+
+@njit(cache=True, inline="always")
+def wrist_angles_cs(T4, TE, d4, a5):
+    """:func:`wrist_angles` and the ``cos, sin`` of ``theta4, theta5`` it computed on the way:
+    ``(t4, t5, t6, c4, s4, c5, s5)``, the very values ``np.cos``/``np.sin`` give, so that the
+    verifying forward kinematics can reuse them (:func:`.exact.try_arm`)."""
     # x6 = (p_E - p5) / |p_E - p5|, with p5 = p4 + d4 z4
     x6x = TE[0, 3] - T4[0, 3] - d4 * T4[0, 2]
     x6y = TE[1, 3] - T4[1, 3] - d4 * T4[1, 2]
@@ -52,4 +61,4 @@ def wrist_angles(T4, TE, d4, a5):
     bz = -(s4 * T4[2, 0] - c4 * T4[2, 1])
     xex, xey, xez = TE[0, 0], TE[1, 0], TE[2, 0]
     t6 = np.arctan2(xex * bx + xey * by + xez * bz, xex * ax + xey * ay + xez * az)
-    return t4, t5, t6
+    return t4, t5, t6, c4, s4, c5, s5
