@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 from conftest import random_designs, random_q
@@ -102,3 +104,25 @@ def test_wrap_angle_range():
     assert np.all(w > -np.pi) and np.all(w <= np.pi)
     np.testing.assert_allclose(np.cos(w), np.cos(x), atol=1e-15)
     np.testing.assert_allclose(np.sin(w), np.sin(x), atol=1e-12)
+
+
+def test_frames_from_a_start_index_equal_the_full_recomputation():
+    """The IK kernel computes the arm's frames once and the wrist's from there: same bits as all six."""
+    from transpressor.dh import frames_cs_into, frames_into
+
+    for r in [Transpressor(), *random_designs(3, 5)]:
+        for q in random_q(200, 9):
+            full = np.empty((7, 4, 4))
+            frames_into(q, r.table, full)
+            part = np.full((7, 4, 4), np.nan)
+            frames_into(q, r.table, part, 3)
+            assert np.isnan(part[4:]).all()  # upto: only T_1..T_4 written
+            frames_into(q, r.table, part, 6, 3)
+            np.testing.assert_array_equal(part, full)
+            # frames_cs_into: the same frames, and the cos/sin they were built from (libm's, as math's)
+            fcs, cs = np.empty((7, 4, 4)), np.empty((6, 2))
+            frames_cs_into(q, r.table, fcs, cs, 2)
+            frames_cs_into(q, r.table, fcs, cs, 6, 2)
+            np.testing.assert_array_equal(fcs, full)
+            np.testing.assert_array_equal(cs, [[math.cos(x), math.sin(x)] for x in q])
+        np.testing.assert_allclose(full, r.frames(q), rtol=0, atol=0)

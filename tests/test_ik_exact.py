@@ -274,3 +274,48 @@ def test_bad_method_and_shape():
         r.ik_batch(np.eye(4))
     with pytest.raises(ValueError):
         r.ik(np.eye(4), method="sampling", n=1)
+
+
+@pytest.mark.parametrize("method", ["exact", "sampling"])
+def test_kernel_labels_equal_configuration_labels_of_the_stored_rows(method):
+    """The kernels label each solution from the frames of its verifying forward kinematics;
+    the labels must be those :func:`configuration_labels` computes from the returned ``q``."""
+    from transpressor.ik.labels import configuration_labels
+
+    for k, r in enumerate([Transpressor(), *random_designs(2, 21)]):
+        Ts = np.concatenate([r.fk(random_q(300, 30 + k)), vertical_poses(100, 40 + k, r.reach), zaxis_poses(100, 50 + k, r.reach)])
+        Ts[-200:, 2, 3] += r.d1
+        b = r.ik_batch(Ts, method=method)
+        assert len(b.q) > 1000
+        np.testing.assert_array_equal(b.labels, configuration_labels(b.q, r.table))
+
+
+@pytest.mark.parametrize("family", ["vertical", "zaxis"])
+def test_exact_kernel_finds_every_closed_form_solution_of_the_family_poses(family):
+    """Double roots of the tangency polynomial (vertical z_E) and S through the axis (z1-axis
+    poses): the exact kernel, which refines a root only above rounding, against the closed forms."""
+    r = Transpressor()
+    Ts = vertical_poses(400, 61, r.reach) if family == "vertical" else zaxis_poses(400, 62, r.reach)
+    exact = r.ik_batch(Ts, method="exact")
+    closed = r.ik_batch(Ts, method="analytic")
+    np.testing.assert_array_equal(exact.infinite, closed.infinite)
+    np.testing.assert_array_equal(exact.count, closed.count)
+    assert exact.count.sum() > 2000
+    for e, c in zip(exact, closed):
+        assert match(c.q, e.q).all() and match(e.q, c.q).all()
+
+
+@pytest.mark.parametrize("tilt", [1e-7, 1e-5])
+def test_near_double_roots_are_complete(tilt):
+    """A slightly tilted vertical pose splits the double roots into close pairs, where the roots of
+    the squared polynomial are only about sqrt(eps) exact (the kernel refines them on ``G``,
+    then verifies and polishes): every solution the independent oracle finds, nothing else."""
+    from scipy.spatial.transform import Rotation
+
+    r = Transpressor()
+    for k, T in enumerate(vertical_poses(4, 71)):
+        T = T.copy()
+        T[:3, :3] = Rotation.from_rotvec(tilt * np.array([0.6, -0.8, 0.0])).as_matrix() @ T[:3, :3]
+        res = r.ik(T, method="exact")
+        oracle = multistart_solutions(r, T, starts=2000, seed=k)
+        assert len(oracle) > 0 and match(oracle, res.q).all() and match(res.q, oracle).all()

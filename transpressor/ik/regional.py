@@ -36,9 +36,16 @@ def planar_2r_z4(rho_s, h, e, a2, d4):
         if cb < -1.0 - 1e-12:
             return False, 0.0, 0.0, 0.0, 0.0
         cb = -1.0
-    t2 = np.arctan2(h, rho_s) + e * np.arccos(cb)
-    ex = rho_s - a2 * np.cos(t2)
-    ez = h - a2 * np.sin(t2)
+    # The elbow direction (c2, s2) is the unit vector to p5 turned by e * beta, cos(beta) = cb
+    # (law of cosines): theta2 = atan2(h, rho_s) + e * acos(cb), by a rotation instead of trig.
+    sb = np.sqrt((1.0 - cb) * (1.0 + cb))
+    ux = rho_s / L
+    uz = h / L
+    c2 = cb * ux - e * sb * uz
+    s2 = cb * uz + e * sb * ux
+    t2 = np.arctan2(s2, c2)
+    ex = rho_s - a2 * c2
+    ez = h - a2 * s2
     t23 = np.arctan2(-ex, ez)  # z4 = (-s23, c23) = (p5 - p3) / d4
     return True, t2, t23 - t2, ex, ez
 
