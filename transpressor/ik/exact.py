@@ -146,7 +146,7 @@ def try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q):
     if res <= STOP_TOL:
         # The common case: exact as it is. Not within 1e-6 of a stored row (checked above), so a new one.
         return add_solution(q, res, fr, cs, table, Q, R, L, count, False)
-    # Rare (about 1 candidate in 1000): Newton, then the frames of the wrapped result.
+    # Rare (a few candidates in 1000 on random poses): Newton, then the frames of the wrapped result.
     qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)  # q itself is not changed
     for i in range(6):
         q[i] = _wrap(qp[i])

@@ -13,13 +13,6 @@ import numpy as np
 from .._jit import njit
 
 
-@njit(cache=True)
-def wrist_angles(T4, TE, d4, a5):
-    """``(theta4, theta5, theta6)`` placing joints 4-6 so that ``T_7`` is as close to ``T_E`` as ``T_4`` allows."""
-    t4, t5, t6, _c4, _s4, _c5, _s5 = wrist_angles_cs(T4, TE, d4, a5)
-    return t4, t5, t6
-
-
 @njit(cache=True, inline="always")
 def wrist_angles_cs(T4, TE, d4, a5):
     """:func:`wrist_angles` and the ``cos, sin`` of ``theta4, theta5`` it computed on the way:
@@ -62,3 +55,10 @@ def wrist_angles_cs(T4, TE, d4, a5):
     xex, xey, xez = TE[0, 0], TE[1, 0], TE[2, 0]
     t6 = np.arctan2(xex * bx + xey * by + xez * bz, xex * ax + xey * ay + xez * az)
     return t4, t5, t6, c4, s4, c5, s5
+
+
+@njit(cache=True)
+def wrist_angles(T4, TE, d4, a5):
+    """``(theta4, theta5, theta6)`` placing joints 4-6 so that ``T_7`` is as close to ``T_E`` as ``T_4`` allows."""
+    t4, t5, t6, _c4, _s4, _c5, _s5 = wrist_angles_cs(T4, TE, d4, a5)
+    return t4, t5, t6
