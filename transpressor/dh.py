@@ -31,13 +31,13 @@ def dh_table(a2: float, d4: float, a5: float, d1: float) -> np.ndarray:
     return np.column_stack([d, a, ALPHA, ca, sa])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def dh_step(out, i, ct, st, table):
     """``out[i + 1] = out[i] Rz(theta) Tz(d_i) Tx(a_i) Rx(alpha_i)`` from ``ct, st = cos, sin(theta)``.
 
-    The one implementation of a DH link: :func:`frames_into` and the IK kernels (which already
-    hold the cosines and sines of some joints) build every frame with it, so equal inputs give
-    equal bits whichever route computed them.
+    The one implementation of a DH link: :func:`frames_into` and :func:`frames_cs_into` (for
+    the IK kernel, which holds some of the cosines and sines already) build every frame with it,
+    so equal inputs give equal bits whichever route computed them.
     """
     d = table[i, 0]
     a = table[i, 1]
@@ -55,14 +55,6 @@ def dh_step(out, i, ct, st, table):
         out[i + 1, r, 3] = a * (m0 * ct + m1 * st) + d * m2 + out[i, r, 3]
 
 
-@njit(cache=True, inline="always")
-def _world_into(out):
-    """``out[0] = T_1``, the world frame."""
-    for r in range(4):
-        for c in range(4):
-            out[0, r, c] = 1.0 if r == c else 0.0
-
-
 @njit(cache=True, fastmath=False)
 def frames_into(q, table, out, upto=6, start=0):
     """Write the frames ``T_{start+2}..T_{upto+1}`` of one configuration into ``out`` (7, 4, 4).
@@ -73,22 +65,31 @@ def frames_into(q, table, out, upto=6, start=0):
     recomputation, so a caller that changes only the later joints (the IK's wrist) does not
     redo the arm.
     """
-    if start == 0:
-        _world_into(out)
+    if start == 0:  # T_1, the world frame
+        for r in range(4):
+            for c in range(4):
+                out[0, r, c] = 1.0 if r == c else 0.0
     for i in range(start, upto):
         dh_step(out, i, np.cos(q[i]), np.sin(q[i]), table)
 
 
 @njit(cache=True, fastmath=False)
-def frames_cs_into(q, table, out, cs, upto=6, start=0):
+def frames_cs_into(q, table, out, cs, upto=6, start=0, known=False):
     """:func:`frames_into` that also keeps ``cs[i] = (cos q_i, sin q_i)`` (``cs`` (6, 2)) for
     ``start <= i < upto``: the very values the frames were built from, for callers that need
-    them again (the IK kernel's labels) without calling ``cos``/``sin`` a second time."""
-    if start == 0:
-        _world_into(out)
+    them again (the IK kernel's labels) without calling ``cos``/``sin`` a second time.
+
+    ``known``: ``cs[start:upto]`` already holds them (the IK's wrist computed them with its
+    angles); only the frames are built.
+    """
+    if start == 0:  # T_1, the world frame
+        for r in range(4):
+            for c in range(4):
+                out[0, r, c] = 1.0 if r == c else 0.0
     for i in range(start, upto):
-        cs[i, 0] = np.cos(q[i])
-        cs[i, 1] = np.sin(q[i])
+        if not known:
+            cs[i, 0] = np.cos(q[i])
+            cs[i, 1] = np.sin(q[i])
         dh_step(out, i, cs[i, 0], cs[i, 1], table)
 
 

@@ -72,7 +72,7 @@ def tangency_terms(TE, phi, a2, d4, a5, d1):
     return tangency_terms_cs(TE, np.cos(phi), np.sin(phi), a2, d4, a5, d1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tangency_parts(px, py, h, tx, ty, tz, a2, d4):
     """``(ok, u, v, scale)`` with ``G_sigma = u + sigma v`` (see :func:`tangency_branch`) from a
     point of ``S`` and its tangent (:func:`circle_frame`): one evaluation serves both signs."""

@@ -24,7 +24,7 @@ from numba import prange
 
 from .._jit import njit
 
-from ..dh import dh_step, frames_cs_into
+from ..dh import frames_cs_into
 from .circle import (
     N_SAMPLES,
     SAMPLE_COS,
@@ -40,7 +40,7 @@ from .circle import (
 from .continua import REACH_REL_TOL, axis_point_continuum, chain_reaches
 from .labels import labels_from_frames
 from .polish import RESIDUAL_TOL, STOP_TOL, newton_polish, pose_residual
-from .regional import planar_2r, planar_2r_z4, regional_branch, shoulder_flip, z4_axis
+from .regional import planar_2r_z4, regional_branch, shoulder_flip, z4_axis
 from .roots import real_roots
 from .wrist import wrist_angles_cs
 
@@ -85,42 +85,9 @@ def find_row(q, Q, count, tol):
 
 
 @njit(cache=True)
-def add_solution(q, res, fr, cs, table, Q, R, L, count, dedup):
-    """Store a verified, wrapped solution ``q`` with its labels (replacing a row within
-    :data:`SAME_TOL` if ``dedup`` and ``res`` is smaller); returns the new count.
-
-    ``fr``/``cs`` are the frames and joint ``(cos, sin)`` of exactly ``q`` (the verifying forward
-    kinematics), so the labels equal :func:`.labels.labels_into` on the stored row.
-    """
-    j = find_row(q, Q, count, SAME_TOL) if dedup else -1
-    if j >= 0:
-        if res >= R[j]:
-            return count
-    elif count < Q.shape[0]:
-        j = count
-        count += 1
-    else:
-        return count
-    Q[j, :] = q
-    R[j] = res
-    labels_from_frames(fr, cs[0, 0], cs[0, 1], cs[1, 0], cs[1, 1], cs[2, 0], cs[2, 1], cs[3, 0], cs[4, 1], table, L[j])
-    return count
-
-
-@njit(cache=True, inline="always")
-def _joint_cs(cs, i, q, t, c, s):
-    """``cs[i] = (cos, sin)(q[i])``, reusing ``(c, s) = (cos, sin)(t)`` when wrapping left ``t`` as is."""
-    if q[i] == t:
-        cs[i, 0] = c
-        cs[i, 1] = s
-    else:
-        cs[i, 0] = np.cos(q[i])
-        cs[i, 1] = np.sin(q[i])
-
-
-@njit(cache=True)
 def try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q):
-    """Complete ``(t1, t2, t3)`` with the wrist, verify (polish if needed), and keep it if it reaches ``TE``.
+    """Complete ``(t1, t2, t3)`` with the wrist, verify (polish if needed), and keep it with its
+    labels in ``Q``/``R``/``L`` if it reaches ``TE``; returns the new count.
 
     ``fr`` (7, 4, 4), ``cs`` (6, 2) and ``q`` (6,) are work arrays. The angles are wrapped before
     the forward kinematics, so the residual and the labels belong to the very row stored.
@@ -135,37 +102,43 @@ def try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q):
     q[5] = _wrap(t6)
     if find_row(q, Q, count, 1e-6) >= 0:
         return count  # already found from another root or branch: skip the verification
-    # The verifying forward kinematics: the arm's frames are those of the wrist step above.
-    _joint_cs(cs, 3, q, t4, c4, s4)
-    _joint_cs(cs, 4, q, t5, c5, s5)
-    cs[5, 0] = np.cos(q[5])
-    cs[5, 1] = np.sin(q[5])
-    for i in range(3, 6):
-        dh_step(fr, i, cs[i, 0], cs[i, 1], table)
+    # The verifying forward kinematics: the arm's frames are those of the wrist step above, and
+    # the wrist's cos/sin are those of q[3], q[4] unless wrapping moved atan2's -pi to pi.
+    if q[3] != t4:
+        c4, s4 = np.cos(q[3]), np.sin(q[3])
+    if q[4] != t5:
+        c5, s5 = np.cos(q[4]), np.sin(q[4])
+    cs[3, 0], cs[3, 1] = c4, s4
+    cs[4, 0], cs[4, 1] = c5, s5
+    cs[5, 0], cs[5, 1] = np.cos(q[5]), np.sin(q[5])
+    frames_cs_into(q, table, fr, cs, 6, 3, True)
     res = pose_residual(fr[6], TE)
-    if res <= STOP_TOL:
-        # The common case: exact as it is. Not within 1e-6 of a stored row (checked above), so a new one.
-        return add_solution(q, res, fr, cs, table, Q, R, L, count, False)
-    # Rare (a few candidates in 1000 on random poses): Newton, then the frames of the wrapped result.
-    qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)  # q itself is not changed
-    for i in range(6):
-        q[i] = _wrap(qp[i])
-    frames_cs_into(q, table, fr, cs, 6)
-    res = pose_residual(fr[6], TE)
-    if res <= RESIDUAL_TOL:
-        count = add_solution(q, res, fr, cs, table, Q, R, L, count, True)
+    j = count  # the row to write: a new one (none within 1e-6 of q, checked above)
+    if res > STOP_TOL:
+        # Rare (a few candidates in 1000 on random poses): Newton, then the frames of the wrapped result.
+        qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)  # q itself is not changed
+        for i in range(6):
+            q[i] = _wrap(qp[i])
+        frames_cs_into(q, table, fr, cs, 6)
+        res = pose_residual(fr[6], TE)
+        if not res <= RESIDUAL_TOL:
+            return count
+        # The polish moved q: it may now coincide with a stored row; keep the better one.
+        k = find_row(q, Q, count, SAME_TOL)
+        if k >= 0:
+            if res >= R[k]:
+                return count
+            j = k
+    if j == count:
+        if count == Q.shape[0]:
+            return count
+        count += 1
+    # Store with the labels from the frames and cos/sin of exactly this q (the verifying forward
+    # kinematics): the same as labels.labels_into on the stored row.
+    Q[j, :] = q
+    R[j] = res
+    labels_from_frames(fr, cs[0, 0], cs[0, 1], cs[1, 0], cs[1, 1], cs[2, 0], cs[2, 1], cs[3, 0], cs[4, 1], table, L[j])
     return count
-
-
-@njit(cache=True, inline="always")
-def _after(a, b):
-    """Row ``a`` comes after row ``b`` lexicographically (ties within 1e-9 go on to the next joint)."""
-    for k in range(6):
-        if a[k] > b[k] + 1e-9:
-            return True
-        if a[k] < b[k] - 1e-9:
-            return False
-    return False
 
 
 @njit(cache=True)
@@ -174,7 +147,17 @@ def sort_solutions(Q, R, L, count):
     swaps, no allocation; at most 16 rows)."""
     for i in range(1, count):
         j = i
-        while j > 0 and _after(Q[j - 1], Q[j]):
+        while j > 0:
+            # Row j - 1 after row j lexicographically? (ties within 1e-9 go on to the next joint)
+            after = False
+            for k in range(6):
+                if Q[j - 1, k] > Q[j, k] + 1e-9:
+                    after = True
+                    break
+                if Q[j - 1, k] < Q[j, k] - 1e-9:
+                    break
+            if not after:
+                break
             for k in range(6):
                 Q[j - 1, k], Q[j, k] = Q[j, k], Q[j - 1, k]
             R[j - 1], R[j] = R[j], R[j - 1]
@@ -193,7 +176,7 @@ def solve_on_axis(phi, TE, table, Q, R, L, count, fr, cs, q):
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     _px, _py, h, tx, ty, tz = circle_frame(TE, phi, a5, d1)
     for e in (1.0, -1.0):
-        ok, t2, t3 = planar_2r(0.0, h, e, a2, d4)
+        ok, t2, t3, _ex, _ez = planar_2r_z4(0.0, h, e, a2, d4)
         if not ok:
             continue
         # z4 . t = -s23 (c1 tx + s1 ty) + c23 tz = 0 fixes theta1 (paper Sect. 3.4).
@@ -315,7 +298,7 @@ def refine_root(TE, phi, g0, sigma, a2, d4, a5, d1):
     return best
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def arm_tangency(px, py, h, tx, ty, tz, e, a2, d4):
     """``(ok, z4 . t, t1, t2, t3)`` of branch ``(s = +1, e)`` at a point of ``S`` with tangent ``t``.
 
@@ -365,10 +348,12 @@ def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
         # square root in the 3R chain); tests check this pairing against all four branches.
         # Both are one planar solve: (s, e) = (1, -sigma) and its shoulder flip (-1, sigma).
         ok, g, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
-        if ok and abs(g) <= BRANCH_TOL:
+        if not (ok and abs(g) <= BRANCH_TOL):
+            continue
+        for flip in range(2):  # one call site of try_arm: each one is compiled into the caller
+            if flip:
+                t1, t2, t3 = shoulder_flip(t1, t2, t3)
             count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
-            f1, f2, f3 = shoulder_flip(t1, t2, t3)
-            count = try_arm(f1, f2, f3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 

@@ -27,7 +27,7 @@ def _sign(x, tol):
     return 0 if abs(x) <= tol else (1 if x > 0 else -1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def labels_from_frames(fr, c1, s1, c2, s2, c3, s3, c4, s5, table, out):
     """Labels into ``out`` (4,) int8 from the frames ``fr[0..4]`` of a solution and the
     cosines and sines of its joint angles the frames were built from.

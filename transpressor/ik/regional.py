@@ -16,7 +16,7 @@ from .._jit import njit
 AXIS_TOL = 1e-9  # |rho| below this (times the arm's scale) counts as "on the z1 axis"
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def planar_2r_z4(rho_s, h, e, a2, d4):
     """:func:`planar_2r` and ``p5 - p3`` in the arm plane: ``(ok, theta2, theta3, ex, ez)``.
 
@@ -60,7 +60,7 @@ def planar_2r(rho_s, h, e, a2, d4):
     return ok, t2, t3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def shoulder_flip(t1, t2, t3):
     """The shoulder flip ``(t1 + pi, pi - t2, pi - t3)`` of a 3R solution (Remark 1), ``t1`` kept
     in ``(-pi, pi]``: the same elbow and wrist points, hence the same ``z_4``."""
@@ -73,9 +73,9 @@ def regional_branch(px, py, h, s, e, a2, d4):
     rho = np.sqrt(px * px + py * py)
     t1 = np.arctan2(py, px)
     if s > 0:
-        ok, t2, t3 = planar_2r(rho, h, e, a2, d4)
+        ok, t2, t3, _ex, _ez = planar_2r_z4(rho, h, e, a2, d4)
         return ok, t1, t2, t3
-    ok, t2, t3 = planar_2r(rho, h, -e, a2, d4)
+    ok, t2, t3, _ex, _ez = planar_2r_z4(rho, h, -e, a2, d4)
     if ok:
         t1, t2, t3 = shoulder_flip(t1, t2, t3)
     else:

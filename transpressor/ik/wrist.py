@@ -13,7 +13,7 @@ import numpy as np
 from .._jit import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wrist_angles_cs(T4, TE, d4, a5):
     """:func:`wrist_angles` and the ``cos, sin`` of ``theta4, theta5`` it computed on the way:
     ``(t4, t5, t6, c4, s4, c5, s5)``, the very values ``np.cos``/``np.sin`` give, so that the
