@@ -10,11 +10,12 @@ candidate gets its wrist angles in closed form and is verified by forward kinema
 pose to :data:`~.polish.RESIDUAL_TOL` are kept, with their configuration labels
 (:mod:`.labels`) computed from the verifying frames.
 
-Cost per solution (the kernel's part outside the root isolation): one ``cos``/``sin`` of the
-circle angle per root, one planar 2R solve per root and elbow sign (shared by both shoulders,
-which are the same elbow and wrist points), the wrist's ``atan2``s, and one forward kinematics
-whose ``cos``/``sin`` of ``theta4, theta5`` come from the wrist; the secant refinement of a
-root runs only while ``G`` is above rounding.
+Cost per solution (the kernel's part outside the root isolation): the point of ``S`` at a
+root from its half-angle tangent (no trig), one planar 2R solve per root and elbow sign (shared
+by both shoulders, which are the same elbow and wrist points), the wrist's ``atan2``s, and one
+forward kinematics whose ``cos``/``sin`` of ``theta4, theta5`` come from the wrist: about 6
+``sin``/``cos`` pairs per solution (26 before). The secant refinement of a root runs only while
+``G`` is above rounding (:data:`ROOT_NOISE`).
 """
 
 from __future__ import annotations
@@ -194,8 +195,8 @@ def solve_on_axis(phi, TE, table, Q, R, L, count, fr, cs, q):
         ratio = min(1.0, max(-1.0, ratio))
         base = np.arctan2(B, A)
         off = np.arccos(ratio)
-        count = try_arm(base + off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
-        count = try_arm(base - off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+        for sgn in (1.0, -1.0):  # base +- off, through one call site of try_arm (compile time)
+            count = try_arm(base + sgn * off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 
@@ -350,7 +351,7 @@ def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
         ok, g, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
         if not (ok and abs(g) <= BRANCH_TOL):
             continue
-        for flip in range(2):  # one call site of try_arm: each one is compiled into the caller
+        for flip in range(2):  # one call site of try_arm: every call site costs compile time
             if flip:
                 t1, t2, t3 = shoulder_flip(t1, t2, t3)
             count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
