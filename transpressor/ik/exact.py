@@ -5,8 +5,17 @@ Per pose (paper Sect. 3.2, made exact): every real root ``phi`` of ``P`` (see
 a multiple root more than one branch can hold; the points where ``S`` meets the
 ``z1`` axis are added and solved with ``theta1`` fixed by the tangency condition
 itself (there ``P`` vanishes but ``p5`` does not determine ``theta1``). Each
-candidate gets its wrist angles in closed form and is Newton-polished; only those
-reaching the pose to :data:`~.polish.RESIDUAL_TOL` are kept.
+candidate gets its wrist angles in closed form and is verified by forward kinematics
+(Newton-polished only when that misses :data:`~.polish.STOP_TOL`); only those reaching the
+pose to :data:`~.polish.RESIDUAL_TOL` are kept, with their configuration labels
+(:mod:`.labels`) computed from the verifying frames.
+
+Cost per solution (the kernel's part outside the root isolation): the point of ``S`` at a
+root from its half-angle tangent (no trig), one planar 2R solve per root and elbow sign (shared
+by both shoulders, which are the same elbow and wrist points), the wrist's ``atan2``s, and one
+forward kinematics whose ``cos``/``sin`` of ``theta4, theta5`` come from the wrist: about 6
+``sin``/``cos`` pairs per solution (26 before). The secant refinement of a root runs only while
+``G`` is above rounding (:data:`ROOT_NOISE`).
 """
 
 from __future__ import annotations
@@ -16,7 +25,7 @@ from numba import prange
 
 from .._jit import njit
 
-from ..dh import frames_into
+from ..dh import frames_cs_into
 from .circle import (
     N_SAMPLES,
     SAMPLE_COS,
@@ -26,13 +35,15 @@ from .circle import (
     circle_frame,
     circle_frame_cs,
     tangency_branch,
+    tangency_parts,
     tangency_terms_cs,
 )
 from .continua import REACH_REL_TOL, axis_point_continuum, chain_reaches
-from .polish import RESIDUAL_TOL, newton_polish
-from .regional import planar_2r, regional_branch, z4_axis
+from .labels import labels_from_frames
+from .polish import RESIDUAL_TOL, STOP_TOL, newton_polish, pose_residual
+from .regional import planar_2r_z4, regional_branch, shoulder_flip, z4_axis
 from .roots import real_roots
-from .wrist import wrist_angles
+from .wrist import wrist_angles_cs
 
 MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
 BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
@@ -43,6 +54,11 @@ POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes i
 # P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
 # configurations reaches the pose to within the residual tolerance. Above it, P is accurate.
 CONTINUUM_ZERO = 1e-24
+# |G_sigma| below this times its scale is rounding noise (G's terms are bounded by the scale and
+# each carries a few ulps): a secant step from there cannot improve the root, so none is taken.
+# Above it (a root of the squared P near a double root is only sqrt(eps)-accurate) the refinement
+# runs as before.
+ROOT_NOISE = 8 * 2.220446049250313e-16
 
 
 @njit(cache=True, inline="always")
@@ -70,69 +86,89 @@ def find_row(q, Q, count, tol):
 
 
 @njit(cache=True)
-def add_solution(q, res, Q, R, count):
-    """Wrap, de-duplicate and store a verified solution; returns the new count."""
-    for i in range(6):
-        q[i] = _wrap(q[i])
-    j = find_row(q, Q, count, SAME_TOL)
-    if j >= 0:
-        if res < R[j]:
-            Q[j, :] = q
-            R[j] = res
-        return count
-    if count < Q.shape[0]:
-        Q[count, :] = q
-        R[count] = res
-        count += 1
-    return count
+def try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q):
+    """Complete ``(t1, t2, t3)`` with the wrist, verify (polish if needed), and keep it with its
+    labels in ``Q``/``R``/``L`` if it reaches ``TE``; returns the new count.
 
-
-@njit(cache=True)
-def try_arm(t1, t2, t3, TE, table, Q, R, count, fr):
-    """Complete ``(t1, t2, t3)`` with the wrist, polish, and keep it if it reaches ``TE``."""
-    q = np.zeros(6)
-    q[0] = t1
-    q[1] = t2
-    q[2] = t3
-    frames_into(q, table, fr, 3)
-    t4, t5, t6 = wrist_angles(fr[3], TE, table[3, 0], table[4, 1])
-    q[3] = t4
-    q[4] = t5
-    q[5] = t6
+    ``fr`` (7, 4, 4), ``cs`` (6, 2) and ``q`` (6,) are work arrays. The angles are wrapped before
+    the forward kinematics, so the residual and the labels belong to the very row stored.
+    """
+    q[0] = _wrap(t1)
+    q[1] = _wrap(t2)
+    q[2] = _wrap(t3)
+    frames_cs_into(q, table, fr, cs, 3)
+    t4, t5, t6, c4, s4, c5, s5 = wrist_angles_cs(fr[3], TE, table[3, 0], table[4, 1])
+    q[3] = _wrap(t4)
+    q[4] = _wrap(t5)
+    q[5] = _wrap(t6)
     if find_row(q, Q, count, 1e-6) >= 0:
-        return count  # already found from another root or branch: skip the polish
-    q, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
-    if res <= RESIDUAL_TOL:
-        count = add_solution(q, res, Q, R, count)
+        return count  # already found from another root or branch: skip the verification
+    # The verifying forward kinematics: the arm's frames are those of the wrist step above, and
+    # the wrist's cos/sin are those of q[3], q[4] unless wrapping moved atan2's -pi to pi.
+    if q[3] != t4:
+        c4, s4 = np.cos(q[3]), np.sin(q[3])
+    if q[4] != t5:
+        c5, s5 = np.cos(q[4]), np.sin(q[4])
+    cs[3, 0], cs[3, 1] = c4, s4
+    cs[4, 0], cs[4, 1] = c5, s5
+    cs[5, 0], cs[5, 1] = np.cos(q[5]), np.sin(q[5])
+    frames_cs_into(q, table, fr, cs, 6, 3, True)
+    res = pose_residual(fr[6], TE)
+    j = count  # the row to write: a new one (none within 1e-6 of q, checked above)
+    if res > STOP_TOL:
+        # Rare (a few candidates in 1000 on random poses): Newton, then the frames of the wrapped result.
+        qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)  # q itself is not changed
+        for i in range(6):
+            q[i] = _wrap(qp[i])
+        frames_cs_into(q, table, fr, cs, 6)
+        res = pose_residual(fr[6], TE)
+        if not res <= RESIDUAL_TOL:
+            return count
+        # The polish moved q: it may now coincide with a stored row; keep the better one.
+        k = find_row(q, Q, count, SAME_TOL)
+        if k >= 0:
+            if res >= R[k]:
+                return count
+            j = k
+    if j == count:
+        if count == Q.shape[0]:
+            return count
+        count += 1
+    # Store with the labels from the frames and cos/sin of exactly this q (the verifying forward
+    # kinematics): the same as labels.labels_into on the stored row.
+    Q[j, :] = q
+    R[j] = res
+    labels_from_frames(fr, cs[0, 0], cs[0, 1], cs[1, 0], cs[1, 1], cs[2, 0], cs[2, 1], cs[3, 0], cs[4, 1], table, L[j])
     return count
 
 
 @njit(cache=True)
-def sort_solutions(Q, R, count):
-    """Deterministic lexicographic order (insertion sort; at most 16 rows)."""
+def sort_solutions(Q, R, L, count):
+    """Deterministic lexicographic order of the rows, residuals and labels (insertion sort by
+    swaps, no allocation; at most 16 rows)."""
     for i in range(1, count):
-        qi = Q[i].copy()
-        ri = R[i]
-        j = i - 1
-        while j >= 0:
-            larger = False
+        j = i
+        while j > 0:
+            # Row j - 1 after row j lexicographically? (ties within 1e-9 go on to the next joint)
+            after = False
             for k in range(6):
-                if Q[j, k] > qi[k] + 1e-9:
-                    larger = True
+                if Q[j - 1, k] > Q[j, k] + 1e-9:
+                    after = True
                     break
-                if Q[j, k] < qi[k] - 1e-9:
+                if Q[j - 1, k] < Q[j, k] - 1e-9:
                     break
-            if not larger:
+            if not after:
                 break
-            Q[j + 1] = Q[j]
-            R[j + 1] = R[j]
+            for k in range(6):
+                Q[j - 1, k], Q[j, k] = Q[j, k], Q[j - 1, k]
+            R[j - 1], R[j] = R[j], R[j - 1]
+            for k in range(4):
+                L[j - 1, k], L[j, k] = L[j, k], L[j - 1, k]
             j -= 1
-        Q[j + 1] = qi
-        R[j + 1] = ri
 
 
 @njit(cache=True)
-def solve_on_axis(phi, TE, table, Q, R, count, fr):
+def solve_on_axis(phi, TE, table, Q, R, L, count, fr, cs, q):
     """Candidates with ``p5`` on the ``z1`` axis; returns the new count.
 
     The continuum at such a point (arm along the axis) is decided before, by
@@ -141,7 +177,7 @@ def solve_on_axis(phi, TE, table, Q, R, count, fr):
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     _px, _py, h, tx, ty, tz = circle_frame(TE, phi, a5, d1)
     for e in (1.0, -1.0):
-        ok, t2, t3 = planar_2r(0.0, h, e, a2, d4)
+        ok, t2, t3, _ex, _ez = planar_2r_z4(0.0, h, e, a2, d4)
         if not ok:
             continue
         # z4 . t = -s23 (c1 tx + s1 ty) + c23 tz = 0 fixes theta1 (paper Sect. 3.4).
@@ -159,8 +195,8 @@ def solve_on_axis(phi, TE, table, Q, R, count, fr):
         ratio = min(1.0, max(-1.0, ratio))
         base = np.arctan2(B, A)
         off = np.arccos(ratio)
-        count = try_arm(base + off, t2, t3, TE, table, Q, R, count, fr)
-        count = try_arm(base - off, t2, t3, TE, table, Q, R, count, fr)
+        for sgn in (1.0, -1.0):  # base +- off, through one call site of try_arm (compile time)
+            count = try_arm(base + sgn * off, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 
@@ -244,74 +280,131 @@ def branch_tangency(TE, phi, s, e, a2, d4, a5, d1):
 
 
 @njit(cache=True)
-def refine_root(TE, phi, sigma, a2, d4, a5, d1):
-    """A few secant steps on ``G_sigma`` from a root of the squared ``P`` (exact to rounding)."""
-    ok, g0, _m = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
+def refine_root(TE, phi, g0, sigma, a2, d4, a5, d1):
+    """Secant steps on ``G_sigma`` from a root ``phi`` of the squared ``P`` (exact to rounding)
+    with ``G_sigma(phi) = g0`` above rounding level; at most 5, stopping once ``|G|`` is at
+    rounding level (:data:`ROOT_NOISE`). Returns the angle of least ``|G|`` seen."""
     x0 = phi
     x1 = phi + 1e-7
     best, gbest = phi, abs(g0)
     for _ in range(5):
-        ok, g1, _m = tangency_branch(TE, x1, sigma, a2, d4, a5, d1)
+        ok, g1, m1 = tangency_branch(TE, x1, sigma, a2, d4, a5, d1)
         if not ok:
             break
         if abs(g1) < gbest:
             best, gbest = x1, abs(g1)
-        if g1 == g0 or g1 == 0.0:
+        if g1 == g0 or abs(g1) <= ROOT_NOISE * m1:
             break
         x0, x1, g0 = x1, x1 - g1 * (x1 - x0) / (g1 - g0), g1
     return best
 
 
 @njit(cache=True)
-def solve_generic(phi, TE, table, Q, R, count, fr):
-    """Back-substitute one circle angle into every shoulder/elbow branch that holds there."""
-    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
-    for sigma in (1.0, -1.0):
-        ok, g, mag = tangency_branch(TE, phi, sigma, a2, d4, a5, d1)
-        if not ok or abs(g) > BRANCH_TOL * mag:
-            continue
-        x = refine_root(TE, phi, sigma, a2, d4, a5, d1)
-        # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
-        # square root in the 3R chain); tests check this pairing against all four branches.
-        for s in (1.0, -1.0):
-            ok, g, t1, t2, t3 = branch_tangency(TE, x, s, -sigma * s, a2, d4, a5, d1)
-            if ok and abs(g) <= BRANCH_TOL:
-                count = try_arm(t1, t2, t3, TE, table, Q, R, count, fr)
-    return count
+def arm_tangency(px, py, h, tx, ty, tz, e, a2, d4):
+    """``(ok, z4 . t, t1, t2, t3)`` of branch ``(s = +1, e)`` at a point of ``S`` with tangent ``t``.
+
+    The same test as :func:`branch_tangency`, with ``z_4`` from the planar geometry
+    (:func:`.regional.planar_2r_z4`) instead of ``sin``/``cos`` of the angles just found; it
+    holds for the shoulder flip of the solution as well (same elbow and wrist points).
+    """
+    rho = np.sqrt(px * px + py * py)
+    t1 = np.arctan2(py, px)
+    ok, t2, t3, ex, ez = planar_2r_z4(rho, h, e, a2, d4)
+    if not ok:
+        return False, 0.0, 0.0, 0.0, 0.0
+    # z4 = (ex x2 + ez z1) / |(ex, ez)| with x2 = (cos t1, sin t1, 0) = (px, py, 0) / rho.
+    if rho > 0.0:
+        horiz = (px * tx + py * ty) / rho
+    else:
+        horiz = np.cos(t1) * tx + np.sin(t1) * ty
+    n = np.sqrt(ex * ex + ez * ez)
+    return True, (ex * horiz + ez * tz) / n, t1, t2, t3
 
 
 @njit(cache=True)
-def solve_pose_exact(TE, table, Q, R):
-    """All IKS of one pose into ``Q`` (rows) and ``R`` (residuals); returns ``(count, infinite)``."""
+def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
+    """Back-substitute the circle angle ``phi0 + 2 atan(u)`` (a root ``u`` of the tangency
+    polynomial; ``c0, s0`` the cos and sin of ``phi0``) into every shoulder/elbow branch that
+    holds there."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
-    fr = np.empty((7, 4, 4))
+    # cos and sin of phi = phi0 + psi from the half-angle tangent u = tan(psi / 2): no trig.
+    w = 1.0 / (1.0 + u * u)
+    cp = (1.0 - u * u) * w
+    sp = 2.0 * u * w
+    px, py, h, tx, ty, tz = circle_frame_cs(TE, c0 * cp - s0 * sp, s0 * cp + c0 * sp, a5, d1)
+    ok, gu, gv, mag = tangency_parts(px, py, h, tx, ty, tz, a2, d4)
+    if not ok:
+        return count
+    for sigma in (1.0, -1.0):
+        g = gu + sigma * gv
+        if abs(g) > BRANCH_TOL * mag:
+            continue
+        if abs(g) <= ROOT_NOISE * mag:
+            # The usual case: G_sigma is at rounding level already, no secant step can improve it.
+            bx, by, bh, btx, bty, btz = px, py, h, tx, ty, tz
+        else:
+            x = refine_root(TE, phi0 + 2.0 * np.arctan(u), g, sigma, a2, d4, a5, d1)
+            bx, by, bh, btx, bty, btz = circle_frame(TE, x, a5, d1)
+        # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
+        # square root in the 3R chain); tests check this pairing against all four branches.
+        # Both are one planar solve: (s, e) = (1, -sigma) and its shoulder flip (-1, sigma).
+        ok, g, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
+        if not (ok and abs(g) <= BRANCH_TOL):
+            continue
+        for flip in range(2):  # one call site of try_arm: every call site costs compile time
+            if flip:
+                t1, t2, t3 = shoulder_flip(t1, t2, t3)
+            count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+    return count
+
+
+# Layout of the one float work array of solve_pose_exact (one allocation per pose, not seven).
+_W_SAMPLES = 0
+_W_COEFFS = _W_SAMPLES + N_SAMPLES
+_W_ROOTS = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
+_W_CS = _W_FRAMES + 7 * 4 * 4
+_W_Q = _W_CS + 6 * 2
+_W_SIZE = _W_Q + 6
+
+
+@njit(cache=True)
+def solve_pose_exact(TE, table, Q, R, L):
+    """All IKS of one pose into ``Q`` (rows), ``R`` (residuals) and ``L`` (labels, (32, 4) int8,
+    :mod:`.labels`); returns ``(count, infinite)``."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
     if dist > (a2 + d4 + a5) * (1.0 + 1e-12):
         return 0, False
     m = N_SAMPLES
-    samples = np.empty(m)
+    nc = SAMPLE_TO_POLY.shape[0]
+    work = np.empty(_W_SIZE)
+    samples = work[_W_SAMPLES : _W_SAMPLES + m]
     jmax, decided, infinite = continuum_status(TE, table, samples)
     if decided:
         return 0, infinite
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
-    shifted = np.empty(m)
-    for k in range(m):
-        shifted[k] = samples[(jmax - m // 2 + k) % m]
-    coeffs = np.zeros(SAMPLE_TO_POLY.shape[0])
-    for i in range(SAMPLE_TO_POLY.shape[0]):
+    coeffs = work[_W_COEFFS : _W_COEFFS + nc]
+    for i in range(nc):
+        acc = 0.0
         for k in range(m):
-            coeffs[i] += SAMPLE_TO_POLY[i, k] * shifted[k]
-    roots = np.empty(2 * coeffs.shape[0])
+            acc += SAMPLE_TO_POLY[i, k] * samples[(jmax - m // 2 + k) % m]
+        coeffs[i] = acc
+    roots = work[_W_ROOTS : _W_ROOTS + 2 * nc]
     nroots = real_roots(coeffs, roots)
+    fr = work[_W_FRAMES : _W_FRAMES + 7 * 4 * 4].reshape((7, 4, 4))
+    cs = work[_W_CS : _W_CS + 6 * 2].reshape((6, 2))
+    q = work[_W_Q : _W_Q + 6]
+    # phi0 = 2 pi jmax / m - pi: its cos and sin are minus those of sample jmax.
+    c0, s0 = -SAMPLE_COS[jmax], -SAMPLE_SIN[jmax]
     count = 0
     for k in range(nroots):
-        phi = phi0 + 2.0 * np.arctan(roots[k])
-        count = solve_generic(phi, TE, table, Q, R, count, fr)
+        count = solve_generic(phi0, c0, s0, roots[k], TE, table, Q, R, L, count, fr, cs, q)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
     for k in range(ncross):
-        count = solve_on_axis(crossings[k], TE, table, Q, R, count, fr)
-    sort_solutions(Q, R, count)
+        count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
+    sort_solutions(Q, R, L, count)
     return count, False
 
 
@@ -330,8 +423,9 @@ def alloc_outputs(n):
 def solve_batch_exact(Ts, table):
     """Batch driver: ``(N, 4, 4)`` poses -> ``(Q (N, 32, 6), R (N, 32), count (N,), infinite (N,))``."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
+    L = np.empty((MAX_SOL, 4), dtype=np.int8)  # the labels are not part of these outputs
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k], L)
     return Q, R, cnt, inf
 
 
@@ -341,7 +435,7 @@ def solve_batch_exact_parallel(Ts, table):
     every pose is solved by the same serial code into its own rows)."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in prange(Ts.shape[0]):
-        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k])
+        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
         cnt[k] = c
         inf[k] = i
     return Q, R, cnt, inf
