@@ -179,12 +179,33 @@ def score(robot, Ts, groups, oracle, sols, times, extra=None):
     }
 
 
+def _load_oracle(path, Ts, starts):
+    """The oracle's solutions from ``path`` if it holds them for exactly these poses and starts, else ``None``."""
+    if path is None or not path.exists():
+        return None
+    with np.load(path) as z:
+        if int(z["starts"]) != starts or z["poses"].shape != Ts.shape or not np.array_equal(z["poses"], Ts):
+            return None
+        return np.split(z["q"], z["offsets"][1:-1])
+
+
+def _save_oracle(path, Ts, starts, oracle):
+    if path is not None:
+        offsets = np.concatenate([[0], np.cumsum([len(o) for o in oracle])])
+        q = np.concatenate([np.reshape(o, (-1, 6)) for o in oracle]) if oracle else np.zeros((0, 6))
+        np.savez(path, poses=Ts, starts=starts, q=q, offsets=offsets)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--poses", type=int, default=1000, help="total, split into the five groups")
     ap.add_argument("--oracle-starts", type=int, default=2000)
     ap.add_argument("--newton1000-poses", type=int, default=100, help="poses (an equal share of each group) for the 1000-start Newton")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--oracle-cache", type=Path, default=None, metavar="FILE.npz",
+                    help="reuse the oracle's solutions from FILE when it holds them for these very poses and starts "
+                         "(the oracle shares no code with the solvers, so a rerun after a solver change may reuse it); "
+                         "else compute and write them there")
     args = ap.parse_args()
 
     robot = Transpressor()
@@ -203,8 +224,14 @@ def main() -> None:
     print(f"# command: .venv/bin/python benchmarks/{Path(__file__).name} " + " ".join(sys.argv[1:]))
 
     t = time.perf_counter()
-    oracle = [multistart_solutions(robot, T, starts=args.oracle_starts, seed=k) for k, T in enumerate(Ts)]
-    print(f"# oracle: {args.oracle_starts}-start POE Newton, {sum(map(len, oracle))} solutions, {time.perf_counter() - t:.0f} s", flush=True)
+    oracle = _load_oracle(args.oracle_cache, Ts, args.oracle_starts)
+    if oracle is None:
+        oracle = [multistart_solutions(robot, T, starts=args.oracle_starts, seed=k) for k, T in enumerate(Ts)]
+        _save_oracle(args.oracle_cache, Ts, args.oracle_starts, oracle)
+        how = f"{time.perf_counter() - t:.0f} s"
+    else:
+        how = f"reused from {args.oracle_cache} (same poses, bit for bit, and starts)"
+    print(f"# oracle: {args.oracle_starts}-start POE Newton, {sum(map(len, oracle))} solutions, {how}", flush=True)
 
     rows: dict[str, dict] = {}
 
