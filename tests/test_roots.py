@@ -4,9 +4,10 @@ import pytest
 from transpressor.ik.roots import real_roots
 
 
-def _roots(c):
+def _roots(c, noise=None):
+    c = np.asarray(c, float)
     out = np.empty(2 * len(c))
-    n = real_roots(np.asarray(c, float), out)
+    n = real_roots(c, out, np.zeros_like(c) if noise is None else np.asarray(noise, float))
     return out[:n]
 
 
@@ -64,15 +65,17 @@ from transpressor.ik.exact import continuum_status
 from transpressor.ik.roots import TOUCH_TOL, bernstein_roots, real_roots_recursive
 
 
-def _fast(c):
+def _fast(c, noise=None):
+    c = np.asarray(c, float)
     out = np.empty(2 * len(c))
-    n = bernstein_roots(np.asarray(c, float), out)
+    n = bernstein_roots(c, out, np.zeros_like(c) if noise is None else np.asarray(noise, float))
     return None if n < 0 else out[:n]
 
 
-def _recursive(c):
+def _recursive(c, noise=None):
+    c = np.asarray(c, float)
     out = np.empty(2 * len(c))
-    return out[: real_roots_recursive(np.asarray(c, float), out)]
+    return out[: real_roots_recursive(c, out, np.zeros_like(c) if noise is None else np.asarray(noise, float))]
 
 
 def _rbinom(n):
@@ -234,15 +237,16 @@ def _near_each_other(a, b, tol):
 
 
 def _tangency_coeffs(poses, table):
-    """The exact solver's polynomials in u (same construction as exact.solve_pose_exact)."""
+    """The exact solver's polynomials in u and their coefficient noise, as ``(c, noise)`` pairs
+    (same construction as exact.solve_pose_exact)."""
     m = N_SAMPLES
-    samples = np.empty(m)
+    samples, mags = np.empty(m), np.empty(m)
     out = []
     for T in poses:
-        jmax, decided, _inf = continuum_status(np.ascontiguousarray(T), table, samples)
+        jmax, decided, _inf = continuum_status(np.ascontiguousarray(T), table, samples, mags)
         if not decided:
-            shifted = samples[(jmax - m // 2 + np.arange(m)) % m]
-            out.append(SAMPLE_TO_POLY @ shifted)
+            shift = (jmax - m // 2 + np.arange(m)) % m
+            out.append((SAMPLE_TO_POLY @ samples[shift], np.abs(SAMPLE_TO_POLY) @ mags[shift]))
     return out
 
 
@@ -251,8 +255,8 @@ def test_generic_poses_fast_path_equals_recursion_and_fallback_rate():
     rng = np.random.default_rng(7)
     polys = _tangency_coeffs(robot.fk(rng.uniform(-np.pi, np.pi, (2000, 6))), robot.table)
     fallbacks = 0
-    for c in polys:
-        fast, rec = _fast(c), _recursive(c)
+    for c, noise in polys:
+        fast, rec = _fast(c, noise), _recursive(c, noise)
         if fast is None:
             fallbacks += 1
             continue
@@ -270,9 +274,45 @@ def test_family_poses_keep_every_touch_point(family):
     # the critical point is taken (see above); the IK polishes from there.
     robot = Transpressor()
     touches = 0
-    for c in _tangency_coeffs(family(200, 11), robot.table):
-        found, rec = _roots(c), _recursive(c)
-        assert _near_each_other(found, rec, 1e-6), (found, rec)
-        scale = np.polynomial.polynomial.polyval(np.abs(rec), np.abs(c))
+    for c, noise in _tangency_coeffs(family(200, 11), robot.table):
+        found, rec = _roots(c, noise), _recursive(c, noise)
+        # Beside a double root the recursion also reports near-critical points of p', whose
+        # distance to it grows with the square root of the touch scale (measured <= 3e-5 with
+        # the coefficient noise, 6e-6 without, over 600 poses of each family).
+        assert _near_each_other(found, rec, 1e-4), (found, rec)
+        scale = np.polynomial.polynomial.polyval(np.abs(rec), np.abs(c) + noise)
         touches += int(np.sum(np.abs(np.polynomial.polynomial.polyval(rec, c)) <= TOUCH_TOL * scale))
     assert touches > 100  # the family does exercise near-double roots
+
+
+def test_double_root_at_zero_with_noise_level_coefficients_is_a_touch():
+    # The tangency polynomial of the symmetric pose (2, 1.5, 0), z_E up, has a double root at
+    # u = 0 (phi0 is a sample angle): c0, c1 are rounding residues of terms of size ~1e2. With
+    # the terms' size as their noise the critical point at 0 is a touch; without, the scale
+    # sum |c_k| |u|^k vanishes with c0 there and it is not (the lost IKS of that pose).
+    rest = np.polynomial.polynomial.polyfromroots([-4.0 / 3.0, -0.5, 2.0, 2.0, 3.0, -3.0])
+    c = np.polynomial.polynomial.polymul([0.0, 0.0, 1.0], np.polynomial.polynomial.polymul(rest, [1.0, 0.0, 1.0]))
+    c[0], c[1] = -2.8e-14, -2.3e-13  # rounding residues of the exact zeros (c0 of the sign of c2: no root)
+    noise = np.full_like(c, 1e2)
+    for solve in (_roots, _fast, _recursive):
+        found = solve(c, noise)
+        if found is None:
+            continue  # the fast path may leave it to the recursion (real_roots does)
+        assert _has(found, 0.0, 1e-9), (solve.__name__, found)
+    assert not _has(_roots(c), 0.0, 1e-6)  # zero noise: the old scale, no touch at 0
+    # Zero noise given is the old behaviour; the other roots are found either way.
+    for x in (-4.0 / 3.0, -0.5, 2.0, 3.0, -3.0):
+        assert _has(_roots(c), x, 1e-6) and _has(_roots(c, noise), x, 1e-6)
+
+
+def test_exact_ik_touch_at_a_sample_angle_finds_every_solution():
+    # The pose behind the test above, end to end: 16 IKS (z_E vertical: closed form), 4 of them
+    # with p5 at the solver's first sample angle phi0 = -pi/2 (theta6 = -pi/2).
+    from transpressor.poses import pose_from_xyz_rpy
+
+    robot = Transpressor()
+    T = pose_from_xyz_rpy([2.0, 1.5, 0.0], [0.0, 0.0, 0.0])
+    exact, closed = robot.ik(T, method="exact"), robot.ik(T, method="analytic")
+    assert exact.count == closed.count == 16
+    d = np.abs(np.mod(exact.q[:, None, :] - closed.q[None, :, :] + np.pi, 2 * np.pi) - np.pi).max(axis=2)
+    assert d.min(axis=0).max() < 1e-6 and d.min(axis=1).max() < 1e-6

@@ -131,6 +131,9 @@ def _sample_to_poly_matrix() -> np.ndarray:
 
 
 SAMPLE_TO_POLY = _sample_to_poly_matrix()
+# |SAMPLE_TO_POLY|: how the samples' rounding errors (each a few ulps of the size of its terms)
+# add up in each coefficient, the coefficient noise of :func:`.roots.real_roots`.
+SAMPLE_TO_POLY_ABS = np.abs(SAMPLE_TO_POLY)
 SAMPLE_COS = np.cos(2 * np.pi * np.arange(N_SAMPLES) / N_SAMPLES)
 SAMPLE_SIN = np.sin(2 * np.pi * np.arange(N_SAMPLES) / N_SAMPLES)
 

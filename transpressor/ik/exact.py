@@ -31,6 +31,7 @@ from .circle import (
     SAMPLE_COS,
     SAMPLE_SIN,
     SAMPLE_TO_POLY,
+    SAMPLE_TO_POLY_ABS,
     axis_crossings,
     circle_frame,
     circle_frame_cs,
@@ -228,11 +229,13 @@ def circle_reachable(TE, table):
 
 
 @njit(cache=True)
-def tangency_samples(TE, table, samples):
+def tangency_samples(TE, table, samples, mags):
     """``P`` at the :data:`.circle.N_SAMPLES` angles into ``samples``; returns ``(jmax, vanishes)``.
 
-    ``jmax`` is the sample of largest ``|P|``; ``vanishes``: ``P == 0`` to rounding, or within
-    rounding of the continuum family (see :data:`CONTINUUM_ZERO`).
+    ``mags`` gets the size of each sample's two terms, ``|lhs| + |rhs|``: a sample is off by a
+    few ulps of it, however small the difference. ``jmax`` is the sample of largest ``|P|``;
+    ``vanishes``: ``P == 0`` to rounding, or within rounding of the continuum family (see
+    :data:`CONTINUUM_ZERO`).
     """
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     pmax = 0.0
@@ -242,7 +245,8 @@ def tangency_samples(TE, table, samples):
     for j in range(N_SAMPLES):
         lhs, rhs, _delta, bnd = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
         samples[j] = lhs - rhs
-        mag = max(mag, abs(lhs) + abs(rhs))
+        mags[j] = abs(lhs) + abs(rhs)
+        mag = max(mag, mags[j])
         bound = max(bound, bnd)
         if abs(samples[j]) > pmax:
             pmax = abs(samples[j])
@@ -251,16 +255,17 @@ def tangency_samples(TE, table, samples):
 
 
 @njit(cache=True)
-def continuum_status(TE, table, samples):
+def continuum_status(TE, table, samples, mags):
     """Decide the continua before any root is sought: ``(jmax, decided, infinite)``.
 
-    Fills ``samples`` with ``P`` (see :func:`tangency_samples`). If ``P`` vanishes, every
+    Fills ``samples`` with ``P`` and ``mags`` with the sizes of its terms (see
+    :func:`tangency_samples`). If ``P`` vanishes, every
     reachable point of ``S`` satisfies the tangency: a continuum iff some point is reachable
     (for ``p_E`` on the axis and ``z_E = +-z1``, all of ``S`` or none of it, see
     :func:`.continua.continuum_band`), else no IKS; ``decided`` either way. Otherwise the
     one other continuum, at an axis point (:func:`axis_continuum`).
     """
-    jmax, vanishes = tangency_samples(TE, table, samples)
+    jmax, vanishes = tangency_samples(TE, table, samples, mags)
     if vanishes:
         return jmax, True, circle_reachable(TE, table)
     if axis_continuum(TE, table):
@@ -360,8 +365,10 @@ def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
 
 # Layout of the one float work array of solve_pose_exact (one allocation per pose, not seven).
 _W_SAMPLES = 0
-_W_COEFFS = _W_SAMPLES + N_SAMPLES
-_W_ROOTS = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_MAGS = _W_SAMPLES + N_SAMPLES
+_W_COEFFS = _W_MAGS + N_SAMPLES
+_W_NOISE = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_ROOTS = _W_NOISE + SAMPLE_TO_POLY.shape[0]
 _W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
 _W_CS = _W_FRAMES + 7 * 4 * 4
 _W_Q = _W_CS + 6 * 2
@@ -380,19 +387,28 @@ def solve_pose_exact(TE, table, Q, R, L):
     nc = SAMPLE_TO_POLY.shape[0]
     work = np.empty(_W_SIZE)
     samples = work[_W_SAMPLES : _W_SAMPLES + m]
-    jmax, decided, infinite = continuum_status(TE, table, samples)
+    mags = work[_W_MAGS : _W_MAGS + m]
+    jmax, decided, infinite = continuum_status(TE, table, samples, mags)
     if decided:
         return 0, infinite
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
     coeffs = work[_W_COEFFS : _W_COEFFS + nc]
-    for i in range(nc):
-        acc = 0.0
-        for k in range(m):
-            acc += SAMPLE_TO_POLY[i, k] * samples[(jmax - m // 2 + k) % m]
-        coeffs[i] = acc
+    # Each coefficient is a combination of all samples: it carries their rounding errors
+    # (sizes ``mags``) through |SAMPLE_TO_POLY| even where it is itself a rounding residue, as at
+    # a double root of P at phi0 (u = 0), which symmetric poses put there (phi0 is a sample).
+    noise = work[_W_NOISE : _W_NOISE + nc]
+    coeffs[:] = 0.0
+    noise[:] = 0.0
+    for k in range(m):
+        j = (jmax + m // 2 + k) % m  # = jmax - m // 2 + k mod m, with a nonnegative operand
+        sj = samples[j]
+        mj = mags[j]
+        for i in range(nc):
+            coeffs[i] += SAMPLE_TO_POLY[i, k] * sj
+            noise[i] += SAMPLE_TO_POLY_ABS[i, k] * mj
     roots = work[_W_ROOTS : _W_ROOTS + 2 * nc]
-    nroots = real_roots(coeffs, roots)
+    nroots = real_roots(coeffs, roots, noise)
     fr = work[_W_FRAMES : _W_FRAMES + 7 * 4 * 4].reshape((7, 4, 4))
     cs = work[_W_CS : _W_CS + 6 * 2].reshape((6, 2))
     q = work[_W_Q : _W_Q + 6]

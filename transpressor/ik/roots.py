@@ -7,17 +7,25 @@ well. Such a point may be a double root that rounding turned into a close pair o
 pair; the exact IK relies on it on the vertical ``z_E`` poses, whose tangency polynomial has
 exact double roots.
 
+Rounding level is relative to the *touch scale* ``s(u) = sum_k (|c_k| + noise_k) |u|^k``
+(:func:`_horner`), where ``noise_k`` is the size of the terms whose rounding errors ``c_k``
+carries (the caller's bound; zero for exact coefficients). ``sum_k |c_k| |u|^k`` alone
+vanishes with ``c_0`` at ``u = 0``: a double root there (``c_0``, ``c_1`` rounding residues of
+cancelling terms, as when a symmetric pose puts it at the solver's first sample angle) would
+have ``|p| / scale`` of order 1 and never count as a touch.
+
 Fast path (:func:`bernstein_roots`). The real line is ``|u| <= RHO`` plus ``|u| >= RHO``, i.e.
 the four polynomials ``p(RHO x)``, ``p(-RHO x)``, ``x^n p(RHO / x)``, ``x^n p(-RHO / x)`` on
 ``x`` in ``[0, 1]`` (no root bound is needed, and large ``|u|`` is as accurate as small; the
 scaling by ``RHO^k`` is exact). Each is split in halves (:mod:`.descartes`) until every piece is
 decided:
 
-- *discarded* when its Bernstein coefficients prove ``|f| > 2 TOUCH_TOL sum_k |f_k|`` on it
-  (hull property, with the coefficients' rounding-error bound subtracted). The ratio
-  ``|f(x)| / sum_k |f_k| x^k`` equals the recursion's ``|p(u)| / sum_k |c_k| |u|^k`` at the
-  corresponding ``u`` on every side, so this proves no root of ``p`` there and no point that
-  the touch test (``|p| <= TOUCH_TOL`` times that scale) could report;
+- *discarded* when its Bernstein coefficients prove ``|f| > 2 TOUCH_TOL sum_k (|f_k| + fn_k)``
+  on it (hull property, with the coefficients' rounding-error bound subtracted; ``fn`` the
+  noise carried along with the coefficients). The ratio ``|f(x)| / sum_k (|f_k| + fn_k) x^k``
+  equals the recursion's ``|p(u)| / s(u)`` at the corresponding ``u`` on every side, so this
+  proves no root of ``p`` there and no point that the touch test (``|p| <= TOUCH_TOL s``)
+  could report;
 - *discarded* or *one root* when the coefficients strictly increase or decrease by more than
   their error (``f`` proven strictly monotone: no critical point, hence no touch, and at most
   one root) and the end values have proven signs: the root, if the signs differ, is then
@@ -58,7 +66,7 @@ import numpy as np
 from .._jit import njit
 from .descartes import DISCARD, ONE_CRITICAL, ROOT, SPLIT, UNDECIDED, classify, inverse_binomials, split_half, to_bernstein
 
-TOUCH_TOL = 1e-8  # |p(x)| / sum|c_k x^k| below this at a critical point counts as a (multiple) root
+TOUCH_TOL = 1e-8  # |p(x)| / s(x) below this at a critical point counts as a (multiple) root
 EPS = 2.220446049250313e-16
 INTERMEDIATE_XTOL = 1e-9
 # Fast path: a piece is discarded only if |p| / scale exceeds HULL_TOL on it, a margin of 2 over
@@ -78,21 +86,26 @@ MAX_PIECES = 256  # per call; more (many close roots, non-finite input) goes to 
 
 
 @njit(cache=True, inline="always")
-def _horner(c, deg, x):
-    """``p(x)``, ``p'(x)`` and ``sum |c_k| |x|^k`` (the rounding scale of ``p(x)``)."""
+def _horner(c, noise, deg, x):
+    """``p(x)``, ``p'(x)`` and the rounding scale ``sum_k (|c_k| + noise_k) |x|^k`` of ``p(x)``.
+
+    ``noise_k`` (>= 0) is the size of the terms whose rounding errors ``c_k`` carries (see
+    :func:`real_roots`): with it the scale does not vanish where ``p`` does only because its
+    leading terms at ``x`` are themselves at rounding level (a double root at ``x = 0``).
+    """
     v = c[deg]
     dv = 0.0
-    scale = abs(c[deg])
+    scale = abs(c[deg]) + noise[deg]
     ax = abs(x)
     for k in range(deg - 1, -1, -1):
         dv = dv * x + v
         v = v * x + c[k]
-        scale = scale * ax + abs(c[k])
+        scale = scale * ax + (abs(c[k]) + noise[k])
     return v, dv, scale
 
 
 @njit(cache=True)
-def _refine(c, deg, lo, hi, flo, fhi, xtol):
+def _refine(c, noise, deg, lo, hi, flo, fhi, xtol):
     """Root of ``c`` in ``[lo, hi]`` with ``flo``, ``fhi`` of opposite signs (safeguarded Newton).
 
     Stops at rounding level of ``c`` or when a step is below ``xtol * (1 + |x|)``.
@@ -101,7 +114,7 @@ def _refine(c, deg, lo, hi, flo, fhi, xtol):
     if not (lo < x < hi):
         x = 0.5 * (lo + hi)
     for _ in range(100):
-        f, df, scale = _horner(c, deg, x)
+        f, df, scale = _horner(c, noise, deg, x)
         if abs(f) <= 8.0 * EPS * scale:
             return x
         if (f < 0) == (flo < 0):
@@ -127,7 +140,7 @@ def _push(roots, nr, r):
 
 
 @njit(cache=True)
-def real_roots_recursive(c, out):
+def real_roots_recursive(c, out, noise):
     """:func:`real_roots` by recursion on derivatives (any input; the fallback of the fast path)."""
     n = c.shape[0] - 1
     lead = abs(c[n])
@@ -135,12 +148,16 @@ def real_roots_recursive(c, out):
     for k in range(1, n + 1):
         bound = max(bound, (abs(c[n - k]) / lead) ** (1.0 / k))
     bound = 2.0 * bound * (1.0 + 1e-12) + 1e-300
-    # der[m] holds the (n - m)-th derivative, a polynomial of degree m (ascending coefficients).
+    # der[m] holds the (n - m)-th derivative, a polynomial of degree m (ascending coefficients),
+    # dnoise[m] its coefficients' noise (differentiation scales both by the same k + 1).
     der = np.zeros((n + 1, n + 1))
+    dnoise = np.zeros((n + 1, n + 1))
     der[n, :] = c
+    dnoise[n, :] = noise
     for m in range(n - 1, 0, -1):
         for k in range(m + 1):
             der[m, k] = der[m + 1, k + 1] * (k + 1)
+            dnoise[m, k] = dnoise[m + 1, k + 1] * (k + 1)
     cap = 2 * n + 2
     pts = np.empty(cap + 2)
     roots = np.empty(cap)
@@ -153,15 +170,15 @@ def real_roots_recursive(c, out):
         # Roots of derivatives only bound monotone intervals: 1e-9 is ample there (a root
         # of p lost within that distance of an interval end is caught by the touch test).
         xtol = 2.0 * EPS if m == n else INTERMEDIATE_XTOL
-        fprev, _d, _s = _horner(der[m], m, pts[0])
+        fprev, _d, _s = _horner(der[m], dnoise[m], m, pts[0])
         for j in range(ncrit + 1):
             lo = pts[j]
             hi = pts[j + 1]
-            fhi, _d, shi = _horner(der[m], m, hi)
+            fhi, _d, shi = _horner(der[m], dnoise[m], m, hi)
             if fprev == 0.0 and j > 0:
                 nr = _push(roots, nr, lo)
             elif fhi != 0.0 and (fprev < 0) != (fhi < 0):
-                nr = _push(roots, nr, _refine(der[m], m, lo, hi, fprev, fhi, xtol))
+                nr = _push(roots, nr, _refine(der[m], dnoise[m], m, lo, hi, fprev, fhi, xtol))
             if j < ncrit and abs(fhi) <= TOUCH_TOL * shi:
                 # A critical point where p is at rounding level: a (near-)multiple root.
                 nr = _push(roots, nr, hi)
@@ -196,8 +213,10 @@ def _to_u(x, side):
 
 
 @njit(cache=True)
-def _piece_roots(f, fd, n, a, w, b, critical, side, found, nf):
+def _piece_roots(f, fn, fd, fdn, n, a, w, b, critical, side, found, nf):
     """Roots (and touch point) on a decided piece ``[a, a + w]`` of side ``side``, appended in ``u``.
+
+    ``fn``, ``fdn``: the coefficient noise of ``f`` and ``fd`` (see :func:`_horner`).
 
     ``critical``: ``f'`` has exactly one root on the piece (``ONE_CRITICAL``); it is refined as
     the recursion refines the roots of ``p'`` (to :data:`INTERMEDIATE_XTOL`), ``f`` is tested
@@ -208,24 +227,24 @@ def _piece_roots(f, fd, n, a, w, b, critical, side, found, nf):
     """
     hi = a + w
     if not critical:
-        found[nf] = _to_u(_refine(f, n, a, hi, b[0], b[n], 2.0 * EPS), side)
+        found[nf] = _to_u(_refine(f, fn, n, a, hi, b[0], b[n], 2.0 * EPS), side)
         return nf + 1
-    xc = _refine(fd, n - 1, a, hi, n * (b[1] - b[0]) / w, n * (b[n] - b[n - 1]) / w, INTERMEDIATE_XTOL)
-    fc, _d, sc = _horner(f, n, xc)
+    xc = _refine(fd, fdn, n - 1, a, hi, n * (b[1] - b[0]) / w, n * (b[n] - b[n - 1]) / w, INTERMEDIATE_XTOL)
+    fc, _d, sc = _horner(f, fn, n, xc)
     if fc == 0.0 or abs(fc) <= TOUCH_TOL * sc:
         found[nf] = _to_u(xc, side)
         nf += 1
     if fc != 0.0 and (b[0] < 0.0) != (fc < 0.0) and a < xc:
-        found[nf] = _to_u(_refine(f, n, a, xc, b[0], fc, 2.0 * EPS), side)
+        found[nf] = _to_u(_refine(f, fn, n, a, xc, b[0], fc, 2.0 * EPS), side)
         nf += 1
     if fc != 0.0 and (fc < 0.0) != (b[n] < 0.0) and xc < hi:
-        found[nf] = _to_u(_refine(f, n, xc, hi, fc, b[n], 2.0 * EPS), side)
+        found[nf] = _to_u(_refine(f, fn, n, xc, hi, fc, b[n], 2.0 * EPS), side)
         nf += 1
     return nf
 
 
 @njit(cache=True)
-def bernstein_roots(c, out):
+def bernstein_roots(c, out, noise):
     """Fast path of :func:`real_roots` (see the module docstring): the count, or -1 if not decided.
 
     On -1, ``out`` holds garbage and the caller must use :func:`real_roots_recursive`.
@@ -234,7 +253,7 @@ def bernstein_roots(c, out):
     m = n + 1
     ns = MAX_DEPTH + 2  # depth-first: at most one pending sibling per level
     # One allocation for all scratch (this runs once per pose).
-    work = np.empty(ns * m + 3 * ns + 4 * m + 2 * n + 2)
+    work = np.empty(ns * m + 3 * ns + 9 * m - 2)
     stack = work[: ns * m].reshape((ns, m))
     start = work[ns * m : ns * m + ns]
     width = work[ns * m + ns : ns * m + 2 * ns]
@@ -244,13 +263,18 @@ def bernstein_roots(c, out):
     f = work[o + m : o + 2 * m]
     fd = work[o + 2 * m : o + 3 * m - 1]
     found = work[o + 3 * m - 1 : o + 5 * m - 1]
-    rbinom = work[o + 5 * m - 1 :]
+    rbinom = work[o + 5 * m - 1 : o + 6 * m - 1]
+    # The noise of g, f and fd (as the coefficients, without signs: it is a size).
+    gn = work[o + 6 * m - 1 : o + 7 * m - 1]
+    fn = work[o + 7 * m - 1 : o + 8 * m - 1]
+    fdn = work[o + 8 * m - 1 : o + 9 * m - 2]
     inverse_binomials(n, rbinom)
     nf = 0
     pieces = 0
     power = 1.0
     for j in range(n + 1):
         g[j] = c[j] * power  # RHO^j is exact (j <= 16); the product rounds once (in to_bernstein's bound)
+        gn[j] = noise[j] * power
         power *= RHO
     for side in range(4):
         # side 0: p(RHO x), 1: p(-RHO x), 2: x^n p(RHO / x), 3: x^n p(-RHO / x); x in [0, 1].
@@ -261,11 +285,14 @@ def bernstein_roots(c, out):
             if side % 2 == 1 and j % 2 == 1:
                 v = -v
             f[k] = v
-            total += abs(v)
-        # sum_k |f_k| x^k <= sum_k |f_k| on [0, 1]: the touch scale, bounded once per side.
+            fn[k] = gn[j]
+            total += abs(v) + gn[j]
+        # sum_k (|f_k| + fn_k) x^k <= sum_k (|f_k| + fn_k) on [0, 1]: the touch scale (of
+        # _horner), bounded once per side.
         floor = HULL_TOL * total
         for k in range(n):
             fd[k] = (k + 1) * f[k + 1]
+            fdn[k] = (k + 1) * fn[k + 1]
         errs[0] = to_bernstein(f, rbinom, stack[0])
         start[0] = 0.0
         width[0] = 1.0
@@ -284,7 +311,7 @@ def bernstein_roots(c, out):
             if kind == ROOT or kind == ONE_CRITICAL:
                 if nf + 3 > found.shape[0]:
                     return -1
-                nf = _piece_roots(f, fd, n, a, w, b, kind == ONE_CRITICAL, side, found, nf)
+                nf = _piece_roots(f, fn, fd, fdn, n, a, w, b, kind == ONE_CRITICAL, side, found, nf)
                 continue
             pieces += 1
             if kind == UNDECIDED or w <= MIN_WIDTH or pieces > MAX_PIECES:
@@ -311,7 +338,7 @@ def bernstein_roots(c, out):
 
 
 @njit(cache=True)
-def real_roots(c, out):
+def real_roots(c, out, noise):
     """Real roots of ``sum_k c[k] u^k`` (``c[-1] != 0``), sorted, written to ``out``; returns the count.
 
     Multiple roots are reported once; a critical point where ``|p|`` is at rounding level
@@ -319,10 +346,17 @@ def real_roots(c, out):
     real roots. ``out`` must have room for ``2 * len(c)`` values. Bernstein subdivision
     (:func:`bernstein_roots`) where it decides, else the derivative recursion
     (:func:`real_roots_recursive`); see the module docstring for what each proves.
+
+    ``noise`` (``len(c)``, >= 0): for each ``c[k]``, the size of the terms whose rounding
+    errors it carries (a coefficient computed as a sum of terms of size ``T`` is off by a few
+    ``eps T``, however small it comes out); zeros for exact coefficients. "Rounding level" is
+    relative to ``sum_k (|c_k| + noise_k) |u|^k`` (:func:`_horner`): without the noise that
+    scale vanishes at ``u = 0`` when ``c_0`` and ``c_1`` are rounding residues, and a double
+    root there would not count as a touch.
     """
     n = c.shape[0] - 1
     if 1 <= n <= MAX_FAST_DEGREE:
-        nr = bernstein_roots(c, out)
+        nr = bernstein_roots(c, out, noise)
         if nr >= 0:
             return nr
-    return real_roots_recursive(c, out)
+    return real_roots_recursive(c, out, noise)
