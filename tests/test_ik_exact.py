@@ -319,3 +319,133 @@ def test_near_double_roots_are_complete(tilt):
         res = r.ik(T, method="exact")
         oracle = multistart_solutions(r, T, starts=2000, seed=k)
         assert len(oracle) > 0 and match(oracle, res.q).all() and match(res.q, oracle).all()
+
+
+# --- symmetric ("nice") poses: double roots at sample angles, singular solutions ------------
+
+from oracle import _newton_step, _residual, screw_model
+
+from transpressor.poses import pose_from_xyz_rpy
+
+
+def _wrapped_dist(A, B):
+    return np.abs(np.mod(A[:, None, :] - B[None, :, :] + np.pi, 2 * np.pi) - np.pi).max(axis=2)
+
+
+def _same_sets(a, b, tol=1e-6):
+    if len(a) != len(b):
+        return False
+    if len(a) == 0:
+        return True
+    d = _wrapped_dist(a, b)
+    return d.min(axis=0).max() < tol and d.min(axis=1).max() < tol
+
+
+def test_symmetric_vertical_grid_exact_equals_closed_form():
+    # Yaw in multiples of pi/4, positions on a small grid: P's double roots sit at sample angles
+    # (u = 0, a lost touch before) and some poses are on the singular set (q = 0 at
+    # (a2 + a5, 0, d4) is a solution of higher order: clusters of rounding-level rows before).
+    robot = Transpressor()
+    poses = [
+        pose_from_xyz_rpy(p, [math.pi * flip, 0.0, yaw])
+        for yaw in (0.0, math.pi / 4, math.pi / 2)
+        for p in ([2.0, 1.5, 0.0], [3.5, 0.0, 2.0], [-2.5, 0.0, 2.0], [2.0, 1.5, 2.0], [1.0, 0.0, 1.0])
+        for flip in (0, 1)
+    ]
+    exact = robot.ik_batch(np.array(poses), method="exact")
+    closed = robot.ik_batch(np.array(poses), method="analytic")
+    for k in range(len(poses)):
+        assert exact[k].infinite == closed[k].infinite
+        assert _same_sets(exact[k].q, closed[k].q), (k, exact[k].count, closed[k].count)
+
+
+def _joined_independently(robot, T, qa, qb):
+    """The midpoint of the segment qa-qb polishes (the oracle's own Newton, screw model) to a
+    residual <= 1e-12 without moving a quarter of |qa - qb|: qa, qb are one solution."""
+    d = np.mod(qb - qa + np.pi, 2 * np.pi) - np.pi
+    m = qa + 0.5 * d
+    q = m[None].copy()
+    screws = screw_model(robot)
+    for _ in range(20):
+        q = q + _newton_step(screws, q, T, 1e-14)
+    return _residual(screws, q, T)[0] <= 1e-12 and np.abs(q[0] - m).max() <= 0.25 * np.abs(d).max()
+
+
+@pytest.mark.parametrize(
+    "xyz, rpy", [([3.5, 0.0, 2.0], [0.0, 0.0, 0.0]), ([-2.5, 0.0, 2.0], [math.pi, 0.0, 0.0])], ids=["q=0", "flipped"]
+)
+def test_singular_pose_returns_one_row_per_solution(xyz, rpy):
+    robot = Transpressor()
+    T = pose_from_xyz_rpy(xyz, rpy)
+    res = robot.ik(T, method="exact")
+    assert res.count == robot.ik(T, method="analytic").count == 8
+    d = _wrapped_dist(res.q, res.q) + 9.0 * np.eye(res.count)
+    for i, j in zip(*np.nonzero(np.triu(d < 1e-2))):
+        assert not _joined_independently(robot, T, res.q[i], res.q[j]), (res.q[i], res.q[j])
+
+
+def _vertical_border(robot, rng, tol=1e-7):
+    """Two vertical z_E poses within ``tol`` of each other whose closed-form counts differ
+    (bisection on the position: a fold of the vertical family)."""
+    while True:
+        T0 = vertical_poses(1, int(rng.integers(1 << 30)))[0]
+        T1 = T0.copy()
+        T1[:3, 3] += rng.normal(size=3) * 0.5
+        c0, c1 = (robot.ik(T, method="analytic").count for T in (T0, T1))
+        if c0 == c1 or robot.ik(T0, method="analytic").infinite or robot.ik(T1, method="analytic").infinite:
+            continue
+        lo, hi = T0, T1
+        while np.linalg.norm(hi[:3, 3] - lo[:3, 3]) > tol:
+            mid = lo.copy()
+            mid[:3, 3] = 0.5 * (lo[:3, 3] + hi[:3, 3])
+            if robot.ik(mid, method="analytic").count == c0:
+                lo = mid
+            else:
+                hi = mid
+        return lo, hi
+
+
+def test_fold_near_vertical_poses_keep_their_closed_form_counts():
+    # Within 1e-7 of a count border the two solutions about to merge are ~5e-4 apart with a
+    # residual barrier ~1e-8 between them: distinct, and both must stay.
+    robot = Transpressor()
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        for T in _vertical_border(robot, rng):
+            exact, closed = robot.ik(T, method="exact"), robot.ik(T, method="analytic")
+            assert exact.count == closed.count
+            # At a fold the solutions are sqrt-conditioned (both solvers agree to ~1e-5 there).
+            assert _same_sets(exact.q, closed.q, 1e-4)
+
+
+def test_generic_fold_near_poses_keep_both_close_solutions():
+    # Generic poses within 1e-7 of an 8/12 border (bisected as benchmarks/peers.py does): on
+    # the 12 side the pair about to merge is ~1e-4 apart, and not one solution (independent
+    # test); the merge must keep both.
+    robot = Transpressor()
+    rng = np.random.default_rng(8)
+    kept = 0
+    while kept < 3:
+        T0 = robot.fk(rng.uniform(-np.pi, np.pi, 6))
+        T1 = T0.copy()
+        T1[:3, 3] += rng.normal(size=3) * 0.6
+        c0, c1 = robot.ik(T0, method="exact").count, robot.ik(T1, method="exact").count
+        if {c0, c1} != {8, 12}:
+            continue
+        lo, hi = (T0, T1) if c0 == 12 else (T1, T0)  # lo: the 12 side
+        while np.linalg.norm(hi[:3, 3] - lo[:3, 3]) > 1e-7:
+            mid = lo.copy()
+            mid[:3, 3] = 0.5 * (lo[:3, 3] + hi[:3, 3])
+            if robot.ik(mid, method="exact").count == 12:
+                lo = mid
+            else:
+                hi = mid
+        if robot.ik(hi, method="exact").count != 8:
+            continue  # the count changed otherwise along the segment: not an 8/12 fold
+        res = robot.ik(lo, method="exact")
+        assert res.count == 12
+        d = _wrapped_dist(res.q, res.q) + 9.0 * np.eye(12)
+        i, j = np.unravel_index(np.argmin(d), d.shape)
+        assert 1e-6 < d[i, j] < 1e-2  # the pair about to merge is there
+        assert not _joined_independently(robot, lo, res.q[i], res.q[j])
+        kept += 1

@@ -50,6 +50,9 @@ MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
 BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
 NEWTON_ITERS = 10
 SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are one
+# Rows closer than this in every joint are tested for being one solution (merge_joined); the
+# widest rounding-level cluster measured at a singular solution is 2e-4.
+MERGE_RADIUS = 1e-3
 POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes identically
 # max|P| below this times its bound: near the continuum family (p_E on the z1 axis, z_E = +-z1)
 # P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
@@ -166,6 +169,86 @@ def sort_solutions(Q, R, L, count):
             for k in range(4):
                 L[j - 1, k], L[j, k] = L[j, k], L[j - 1, k]
             j -= 1
+
+
+@njit(cache=True)
+def _joined(TE, table, Q, i, j, fr, q):
+    """Rows ``i`` and ``j`` are one solution: Newton from the midpoint of their (wrapped) joint
+    segment reaches :data:`~.polish.RESIDUAL_TOL` within a quarter of their distance of it.
+
+    Why this separates a singular solution's cluster from two distinct solutions (see
+    :func:`merge_joined`): two distinct solutions ``d`` apart next to a fold have nothing
+    within tolerance between them. The pose is about ``kappa d^2 / 8`` (``kappa`` the
+    curvature of the residual across the fold) from the fold's image, so every configuration
+    near the midpoint has at least about that residual; Newton from there stalls above
+    tolerance or runs towards one of the two (moving about ``d / 2``). Only for
+    ``d <~ sqrt(8 RESIDUAL_TOL / kappa)`` (about 3e-6 for ``kappa ~ 1``) does it pass, when
+    the pose is within the residual tolerance of the fold, i.e. the two are one double
+    solution at the pose's own precision. A pose within 1e-7 of a count border has its pair
+    about 1e-4 apart, a midpoint residual about 1e-8, and keeps both (tested). At a singular
+    solution of higher order (the residual growing like ``dist^3`` along a valley) the
+    rounding-level candidates lie along that valley: the midpoint is only ``kappa d^2 / 8``
+    off it in a well-conditioned direction, and polishes in place (measured: to 1e-13, moving
+    < 1e-2 d, for clusters up to 2e-4 wide).
+    """
+    dmax = 0.0
+    for k in range(6):
+        dk = _wrap(Q[j, k] - Q[i, k])
+        q[k] = Q[i, k] + 0.5 * dk
+        dmax = max(dmax, abs(dk))
+    qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
+    if not res <= RESIDUAL_TOL:
+        return False
+    for k in range(6):
+        if abs(_wrap(qp[k] - q[k])) > 0.25 * dmax:
+            return False
+    return True
+
+
+@njit(cache=True)
+def merge_joined(TE, table, Q, R, L, count, fr, q):
+    """Merge rows that are one solution (:func:`_joined`), keeping the one of least residual;
+    returns the new count. ``Q`` must be sorted (:func:`sort_solutions`) and stays so.
+
+    On the singular set a solution can be a multiple root of ``P`` of higher order (e.g.
+    ``q = 0`` at ``p_E = (a2 + a5, 0, d1 + d4)``): the root finder then reports several
+    candidates around it, and each polishes to a different point of a flat valley of the
+    residual (``dist^3``), up to 1e-4 apart and all within :data:`~.polish.RESIDUAL_TOL`, so
+    :data:`SAME_TOL` keeps them all. Only pairs closer than :data:`MERGE_RADIUS` in every
+    joint are tested; on sorted rows that is a short scan by ``theta1`` (with its wrap at
+    ``+-pi``), so a generic pose pays a few comparisons.
+    """
+    i = 0
+    while i < count:
+        merged = -1
+        j = i + 1
+        while j < count:
+            diff = Q[j, 0] - Q[i, 0]  # >= -1e-9: sorted by theta1 in (-pi, pi]
+            if MERGE_RADIUS < diff < 2 * np.pi - MERGE_RADIUS:
+                if Q[i, 0] > MERGE_RADIUS - np.pi:
+                    break  # past the window, and no wrapped neighbour near pi
+                j += 1
+                continue
+            near = True
+            for k in range(1, 6):
+                if abs(_wrap(Q[j, k] - Q[i, k])) > MERGE_RADIUS:
+                    near = False
+                    break
+            if near and _joined(TE, table, Q, i, j, fr, q):
+                merged = j
+                break
+            j += 1
+        if merged < 0:
+            i += 1
+            continue
+        drop = merged if R[merged] >= R[i] else i
+        for k in range(drop, count - 1):
+            Q[k, :] = Q[k + 1]
+            R[k] = R[k + 1]
+            L[k, :] = L[k + 1]
+        count -= 1
+        # Rows before i were already tested against every later row; retest from i.
+    return count
 
 
 @njit(cache=True)
@@ -421,6 +504,7 @@ def solve_pose_exact(TE, table, Q, R, L):
     for k in range(ncross):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
     sort_solutions(Q, R, L, count)
+    count = merge_joined(TE, table, Q, R, L, count, fr, q)
     return count, False
 
 
