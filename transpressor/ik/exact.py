@@ -31,6 +31,7 @@ from .circle import (
     SAMPLE_COS,
     SAMPLE_SIN,
     SAMPLE_TO_POLY,
+    SAMPLE_TO_POLY_ABS,
     axis_crossings,
     circle_frame,
     circle_frame_cs,
@@ -49,6 +50,9 @@ MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
 BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
 NEWTON_ITERS = 10
 SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are one
+# Rows closer than this in every joint are tested for being one solution (merge_joined); the
+# widest rounding-level cluster measured at a singular solution is 2e-4.
+MERGE_RADIUS = 1e-3
 POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes identically
 # max|P| below this times its bound: near the continuum family (p_E on the z1 axis, z_E = +-z1)
 # P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
@@ -168,6 +172,86 @@ def sort_solutions(Q, R, L, count):
 
 
 @njit(cache=True)
+def _joined(TE, table, Q, i, j, fr, q):
+    """Rows ``i`` and ``j`` are one solution: Newton from the midpoint of their (wrapped) joint
+    segment reaches :data:`~.polish.RESIDUAL_TOL` within a quarter of their distance of it.
+
+    Why this separates a singular solution's cluster from two distinct solutions (see
+    :func:`merge_joined`): two distinct solutions ``d`` apart next to a fold have nothing
+    within tolerance between them. The pose is about ``kappa d^2 / 8`` (``kappa`` the
+    curvature of the residual across the fold) from the fold's image, so every configuration
+    near the midpoint has at least about that residual; Newton from there stalls above
+    tolerance or runs towards one of the two (moving about ``d / 2``). Only for
+    ``d <~ sqrt(8 RESIDUAL_TOL / kappa)`` (about 3e-6 for ``kappa ~ 1``) does it pass, when
+    the pose is within the residual tolerance of the fold, i.e. the two are one double
+    solution at the pose's own precision. A pose within 1e-7 of a count border has its pair
+    about 1e-4 apart, a midpoint residual about 1e-8, and keeps both (tested). At a singular
+    solution of higher order (the residual growing like ``dist^3`` along a valley) the
+    rounding-level candidates lie along that valley: the midpoint is only ``kappa d^2 / 8``
+    off it in a well-conditioned direction, and polishes in place (measured: to 1e-13, moving
+    < 1e-2 d, for clusters up to 2e-4 wide).
+    """
+    dmax = 0.0
+    for k in range(6):
+        dk = _wrap(Q[j, k] - Q[i, k])
+        q[k] = Q[i, k] + 0.5 * dk
+        dmax = max(dmax, abs(dk))
+    qp, res = newton_polish(q, TE, table, NEWTON_ITERS, fr)
+    if not res <= RESIDUAL_TOL:
+        return False
+    for k in range(6):
+        if abs(_wrap(qp[k] - q[k])) > 0.25 * dmax:
+            return False
+    return True
+
+
+@njit(cache=True)
+def merge_joined(TE, table, Q, R, L, count, fr, q):
+    """Merge rows that are one solution (:func:`_joined`), keeping the one of least residual;
+    returns the new count. ``Q`` must be sorted (:func:`sort_solutions`) and stays so.
+
+    On the singular set a solution can be a multiple root of ``P`` of higher order (e.g.
+    ``q = 0`` at ``p_E = (a2 + a5, 0, d1 + d4)``): the root finder then reports several
+    candidates around it, and each polishes to a different point of a flat valley of the
+    residual (``dist^3``), up to 1e-4 apart and all within :data:`~.polish.RESIDUAL_TOL`, so
+    :data:`SAME_TOL` keeps them all. Only pairs closer than :data:`MERGE_RADIUS` in every
+    joint are tested; on sorted rows that is a short scan by ``theta1`` (with its wrap at
+    ``+-pi``), so a generic pose pays a few comparisons.
+    """
+    i = 0
+    while i < count:
+        merged = -1
+        j = i + 1
+        while j < count:
+            diff = Q[j, 0] - Q[i, 0]  # >= -1e-9: sorted by theta1 in (-pi, pi]
+            if MERGE_RADIUS < diff < 2 * np.pi - MERGE_RADIUS:
+                if Q[i, 0] > MERGE_RADIUS - np.pi:
+                    break  # past the window, and no wrapped neighbour near pi
+                j += 1
+                continue
+            near = True
+            for k in range(1, 6):
+                if abs(_wrap(Q[j, k] - Q[i, k])) > MERGE_RADIUS:
+                    near = False
+                    break
+            if near and _joined(TE, table, Q, i, j, fr, q):
+                merged = j
+                break
+            j += 1
+        if merged < 0:
+            i += 1
+            continue
+        drop = merged if R[merged] >= R[i] else i
+        for k in range(drop, count - 1):
+            Q[k, :] = Q[k + 1]
+            R[k] = R[k + 1]
+            L[k, :] = L[k + 1]
+        count -= 1
+        # Rows before i were already tested against every later row; retest from i.
+    return count
+
+
+@njit(cache=True)
 def solve_on_axis(phi, TE, table, Q, R, L, count, fr, cs, q):
     """Candidates with ``p5`` on the ``z1`` axis; returns the new count.
 
@@ -228,11 +312,13 @@ def circle_reachable(TE, table):
 
 
 @njit(cache=True)
-def tangency_samples(TE, table, samples):
+def tangency_samples(TE, table, samples, mags):
     """``P`` at the :data:`.circle.N_SAMPLES` angles into ``samples``; returns ``(jmax, vanishes)``.
 
-    ``jmax`` is the sample of largest ``|P|``; ``vanishes``: ``P == 0`` to rounding, or within
-    rounding of the continuum family (see :data:`CONTINUUM_ZERO`).
+    ``mags`` gets the size of each sample's two terms, ``|lhs| + |rhs|``: a sample is off by a
+    few ulps of it, however small the difference. ``jmax`` is the sample of largest ``|P|``;
+    ``vanishes``: ``P == 0`` to rounding, or within rounding of the continuum family (see
+    :data:`CONTINUUM_ZERO`).
     """
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     pmax = 0.0
@@ -242,7 +328,8 @@ def tangency_samples(TE, table, samples):
     for j in range(N_SAMPLES):
         lhs, rhs, _delta, bnd = tangency_terms_cs(TE, SAMPLE_COS[j], SAMPLE_SIN[j], a2, d4, a5, d1)
         samples[j] = lhs - rhs
-        mag = max(mag, abs(lhs) + abs(rhs))
+        mags[j] = abs(lhs) + abs(rhs)
+        mag = max(mag, mags[j])
         bound = max(bound, bnd)
         if abs(samples[j]) > pmax:
             pmax = abs(samples[j])
@@ -251,16 +338,17 @@ def tangency_samples(TE, table, samples):
 
 
 @njit(cache=True)
-def continuum_status(TE, table, samples):
+def continuum_status(TE, table, samples, mags):
     """Decide the continua before any root is sought: ``(jmax, decided, infinite)``.
 
-    Fills ``samples`` with ``P`` (see :func:`tangency_samples`). If ``P`` vanishes, every
+    Fills ``samples`` with ``P`` and ``mags`` with the sizes of its terms (see
+    :func:`tangency_samples`). If ``P`` vanishes, every
     reachable point of ``S`` satisfies the tangency: a continuum iff some point is reachable
     (for ``p_E`` on the axis and ``z_E = +-z1``, all of ``S`` or none of it, see
     :func:`.continua.continuum_band`), else no IKS; ``decided`` either way. Otherwise the
     one other continuum, at an axis point (:func:`axis_continuum`).
     """
-    jmax, vanishes = tangency_samples(TE, table, samples)
+    jmax, vanishes = tangency_samples(TE, table, samples, mags)
     if vanishes:
         return jmax, True, circle_reachable(TE, table)
     if axis_continuum(TE, table):
@@ -360,8 +448,10 @@ def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
 
 # Layout of the one float work array of solve_pose_exact (one allocation per pose, not seven).
 _W_SAMPLES = 0
-_W_COEFFS = _W_SAMPLES + N_SAMPLES
-_W_ROOTS = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_MAGS = _W_SAMPLES + N_SAMPLES
+_W_COEFFS = _W_MAGS + N_SAMPLES
+_W_NOISE = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
+_W_ROOTS = _W_NOISE + SAMPLE_TO_POLY.shape[0]
 _W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
 _W_CS = _W_FRAMES + 7 * 4 * 4
 _W_Q = _W_CS + 6 * 2
@@ -380,19 +470,28 @@ def solve_pose_exact(TE, table, Q, R, L):
     nc = SAMPLE_TO_POLY.shape[0]
     work = np.empty(_W_SIZE)
     samples = work[_W_SAMPLES : _W_SAMPLES + m]
-    jmax, decided, infinite = continuum_status(TE, table, samples)
+    mags = work[_W_MAGS : _W_MAGS + m]
+    jmax, decided, infinite = continuum_status(TE, table, samples, mags)
     if decided:
         return 0, infinite
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
     coeffs = work[_W_COEFFS : _W_COEFFS + nc]
-    for i in range(nc):
-        acc = 0.0
-        for k in range(m):
-            acc += SAMPLE_TO_POLY[i, k] * samples[(jmax - m // 2 + k) % m]
-        coeffs[i] = acc
+    # Each coefficient is a combination of all samples: it carries their rounding errors
+    # (sizes ``mags``) through |SAMPLE_TO_POLY| even where it is itself a rounding residue, as at
+    # a double root of P at phi0 (u = 0), which symmetric poses put there (phi0 is a sample).
+    noise = work[_W_NOISE : _W_NOISE + nc]
+    coeffs[:] = 0.0
+    noise[:] = 0.0
+    for k in range(m):
+        j = (jmax + m // 2 + k) % m  # = jmax - m // 2 + k mod m, with a nonnegative operand
+        sj = samples[j]
+        mj = mags[j]
+        for i in range(nc):
+            coeffs[i] += SAMPLE_TO_POLY[i, k] * sj
+            noise[i] += SAMPLE_TO_POLY_ABS[i, k] * mj
     roots = work[_W_ROOTS : _W_ROOTS + 2 * nc]
-    nroots = real_roots(coeffs, roots)
+    nroots = real_roots(coeffs, roots, noise)
     fr = work[_W_FRAMES : _W_FRAMES + 7 * 4 * 4].reshape((7, 4, 4))
     cs = work[_W_CS : _W_CS + 6 * 2].reshape((6, 2))
     q = work[_W_Q : _W_Q + 6]
@@ -405,6 +504,7 @@ def solve_pose_exact(TE, table, Q, R, L):
     for k in range(ncross):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
     sort_solutions(Q, R, L, count)
+    count = merge_joined(TE, table, Q, R, L, count, fr, q)
     return count, False
 
 
