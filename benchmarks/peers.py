@@ -212,7 +212,7 @@ def main() -> None:
     n_group = args.poses // len(GROUPS)
     Ts, groups = pose_set(robot, n_group, args.seed)
     for m in ("exact", "sampling"):  # warm up compiled kernels outside the timings
-        solve_arrays(robot.table, Ts[:2], m)
+        solve_arrays(robot.table, Ts, m, threads=1)  # the batch row's very call, so no cache load is timed
     for g in range(3):  # generic, vertical and z1-axis poses take different code paths in "auto"
         T = Ts[np.flatnonzero(groups == g)[0]]
         for m in ("auto", "exact", "sampling"):
@@ -248,7 +248,7 @@ def main() -> None:
     reps = 5
     t = time.perf_counter()
     for _ in range(reps):
-        Q, R, cnt, _ = solve_arrays(r2.table, Ts, "exact")
+        Q, R, cnt, _ = solve_arrays(r2.table, Ts, "exact", threads=1)  # one core, like every peer here
     per = (time.perf_counter() - t) / reps / len(Ts)
     add("transpressor exact, batch", np.split(Q, np.cumsum(cnt)[:-1]), np.full(len(Ts), per), setup_ours,
         "amortised over the batch")
