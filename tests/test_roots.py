@@ -243,7 +243,7 @@ def _tangency_coeffs(poses, table):
     samples, mags = np.empty(m), np.empty(m)
     out = []
     for T in poses:
-        jmax, decided, _inf = continuum_status(np.ascontiguousarray(T), table, samples, mags)
+        jmax, decided, _inf, _ratio = continuum_status(np.ascontiguousarray(T), table, samples, mags)
         if not decided:
             shift = (jmax - m // 2 + np.arange(m)) % m
             out.append((SAMPLE_TO_POLY @ samples[shift], np.abs(SAMPLE_TO_POLY) @ mags[shift]))

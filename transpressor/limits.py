@@ -172,5 +172,6 @@ def apply_limits(res: IKResult, limits, lifts_: bool = False, seed=None) -> Limi
     names = None if res.config_names is None else tuple(res.config_names[i] for i in row)
     return LimitedIKResult(
         q=Q, residuals=np.asarray(res.residuals)[row], labels=np.asarray(res.labels)[row], infinite=res.infinite,
+        near_continuum=res.near_continuum,
         method=res.method, pose=res.pose, config_names=names, solution=row, nearest=nearest, limits=lim,
     )

@@ -140,12 +140,12 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
 
 def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
     """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
-    threads: ``(q, r, codes, labels, offsets, infinite, family)``, compact."""
+    threads: ``(q, r, codes, labels, offsets, infinite, family, near_continuum)``, compact."""
     if not use_parallel(threads, len(Ts)):
         return solve_compact(Ts, table, closed, sampling, n)
     with parallel_launch(threads):
-        Q, R, C, L, cnt, infinite, fam = solve_batch_parallel(Ts, table, closed, sampling, n)
-    return (*compact_all(Q, R, C, L, cnt), infinite, fam)
+        Q, R, C, L, cnt, infinite, fam, near = solve_batch_parallel(Ts, table, closed, sampling, n)
+    return (*compact_all(Q, R, C, L, cnt), infinite, fam, near)
 
 
 def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
@@ -188,25 +188,26 @@ def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chun
     closed, sampling = _prepare(Ts, table, method, n, chunk)
     N = len(Ts)
     if N <= chunk:  # one compiled call, exact-size outputs
-        q, r, codes, labels, offsets, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
+        q, r, codes, labels, offsets, infinite, fam, near = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
         in_closed = fam != 0
     else:
         rows = _Rows(N)
         offsets = np.zeros(N + 1, dtype=np.int64)
         infinite = np.zeros(N, dtype=bool)
+        near = np.zeros(N, dtype=bool)
         in_closed = np.zeros(N, dtype=bool)
         for s in range(0, N, chunk):
             e = min(s + chunk, N)
-            qc, rc, cc, lc, oc, infinite[s:e], fam = _solve_chunk(table, Ts[s:e], closed, sampling, int(n), threads)
+            qc, rc, cc, lc, oc, infinite[s:e], fam, near[s:e] = _solve_chunk(table, Ts[s:e], closed, sampling, int(n), threads)
             rows.add(qc, rc, cc, lc, e)
             in_closed[s:e] = fam != 0
             offsets[s + 1 : e + 1] = offsets[s] + oc[1:]
         q, r, labels, codes = rows.finish()
     names = ClosedNames(codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
     if N == 1:  # a slice of the one pose is as contiguous as a copy of it
-        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names)
+        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names, near)
     poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
-    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names)
+    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names, near)
 
 
 def solve_one(table: np.ndarray, Ts: np.ndarray, method: str, n: int) -> IKResult:
@@ -218,11 +219,11 @@ def solve_one(table: np.ndarray, Ts: np.ndarray, method: str, n: int) -> IKResul
     the :class:`~.result.IKResult` that :class:`~.result.IKBatch` would build for index 0.
     """
     closed, sampling = _prepare(Ts, table, method, n, CHUNK)
-    q, r, codes, labels, _, infinite, fam = _solve_chunk(table, Ts, closed, sampling, int(n), 1)
+    q, r, codes, labels, _, infinite, fam, near = _solve_chunk(table, Ts, closed, sampling, int(n), 1)
     names = closed_names(codes, NAMES) if fam[0] != 0 else None  # fam != 0 only when closed
     solver = "analytic" if names is not None else ("sampling" if sampling else "exact")
     # the validated pose's last row is exactly (0, 0, 0, 1), as IKBatch rebuilds it
-    return IKResult._trusted(q, r, labels, bool(infinite[0]), solver, Ts[0], names)
+    return IKResult._trusted(q, r, labels, bool(infinite[0]), solver, Ts[0], names, bool(near[0]))
 
 
 def ik_iter(

@@ -18,7 +18,8 @@ from numba import prange
 
 from .._jit import njit
 from .analytic import FAMILY_TOL, family_code, solve_closed_pose
-from .exact import MAX_SOL, solve_pose_exact
+from .circle import N_SAMPLES
+from .exact import MAX_SOL, NEAR_CONTINUUM, circle_reachable, solve_pose_exact, tangency_samples
 from .labels import labels_into
 from .sampling import solve_pose_sampling
 
@@ -26,7 +27,15 @@ from .sampling import solve_pose_sampling
 @njit(cache=True)
 def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
     """One pose into ``Q``/``R``/``C`` (name codes, -1: none) and its labels into ``L`` (if
-    ``labels``); returns ``(count, infinite, family)``. ``fr`` is a (7, 4, 4) work array.
+    ``labels``); returns ``(count, infinite, family, near_continuum)``. ``fr`` is a (7, 4, 4)
+    work array.
+
+    ``near_continuum`` (a warning, measured, not a proof): the tangency polynomial is within
+    :data:`.exact.NEAR_CONTINUUM` of vanishing, i.e. the pose is within rounding reach of the
+    continuum family (``p_E`` on the ``z1`` axis, ``z_E = +-z1``,
+    :func:`.continua.continuum_band`), and is not itself a continuum: the number of isolated
+    IKS here depends on rounding; treat the pose as singular. Every method computes it from
+    the same samples (:func:`.exact.tangency_samples`; the exact kernel returns its own).
 
     The exact and sampling kernels write the labels as they store each solution (always), from
     the frames of its verifying forward kinematics: the same bits as :func:`.labels.labels_into`
@@ -47,11 +56,16 @@ def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
         if labels:
             for i in range(count):
                 labels_into(Q[i], table, L[i], fr)
+        ratio = tangency_samples(TE, table, np.empty(N_SAMPLES), np.empty(N_SAMPLES))[2]
     elif sampling:
         count, infinite = solve_pose_sampling(TE, table, n, Q, R, L)
+        ratio = tangency_samples(TE, table, np.empty(N_SAMPLES), np.empty(N_SAMPLES))[2]
     else:
-        count, infinite = solve_pose_exact(TE, table, Q, R, L)
-    return count, infinite, fam
+        count, infinite, ratio = solve_pose_exact(TE, table, Q, R, L)
+    # S out of the 3R chain's reach: no IKS near the pose whatever P does (the family's
+    # poses beyond the band have none).
+    near = not infinite and ratio <= NEAR_CONTINUUM and circle_reachable(TE, table)
+    return count, infinite, fam, near
 
 
 @njit(cache=True)
@@ -64,6 +78,7 @@ def _alloc(m):
         np.zeros(m, dtype=np.int64),
         np.zeros(m, dtype=np.bool_),
         np.zeros(m, dtype=np.int8),
+        np.zeros(m, dtype=np.bool_),
     )
 
 
@@ -93,32 +108,33 @@ def compact_all(Q, R, C, L, cnt):
 
 @njit(cache=True)
 def solve_compact(Ts, table, closed, sampling, n):
-    """``(m, 4, 4)`` poses -> ``(q, r, c, lab, offsets, infinite, family)``, compact.
+    """``(m, 4, 4)`` poses -> ``(q, r, c, lab, offsets, infinite, family, near)``, compact.
 
     ``q`` ``(total, 6)``, ``r`` residuals, ``c`` name codes (into
     :data:`.analytic.NAMES`, -1: none), ``lab`` labels (:mod:`.labels`), pose ``k``'s rows
     ``offsets[k]:offsets[k + 1]``; ``family`` is the family code of the poses solved in
-    closed form, 0 for the others. One compiled call, with as few nested kernels as possible:
+    closed form, 0 for the others; ``near`` the ``near_continuum`` flags (:func:`solve_pose`). One compiled call, with as few nested kernels as possible:
     numba re-optimises everything a kernel calls once per level, so levels cost cold start.
     """
-    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    Q, R, C, L, cnt, inf, fam, near = _alloc(Ts.shape[0])
     fr = np.empty((7, 4, 4))
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k], fam[k] = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+        cnt[k], inf[k], fam[k], near[k] = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
     q, r, c, lab, offsets = compact_all(Q, R, C, L, cnt)
-    return q, r, c, lab, offsets, inf, fam
+    return q, r, c, lab, offsets, inf, fam, near
 
 
 @njit(cache=True, parallel=True)
 def solve_batch_parallel(Ts, table, closed, sampling, n):
     """The buffers of :func:`solve_compact` before compaction, ``(Q (m, 32, 6), R (m, 32),
-    C (m, 32), L (m, 32, 4), count, infinite, family)``, the poses spread over numba's
+    C (m, 32), L (m, 32, 4), count, infinite, family, near)``, the poses spread over numba's
     threads (bit-identical: each pose runs the same serial code into its own rows)."""
-    Q, R, C, L, cnt, inf, fam = _alloc(Ts.shape[0])
+    Q, R, C, L, cnt, inf, fam, near = _alloc(Ts.shape[0])
     for k in prange(Ts.shape[0]):
         fr = np.empty((7, 4, 4))
-        c, i, f = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+        c, i, f, nc = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
         cnt[k] = c
         inf[k] = i
         fam[k] = f
-    return Q, R, C, L, cnt, inf, fam
+        near[k] = nc
+    return Q, R, C, L, cnt, inf, fam, near

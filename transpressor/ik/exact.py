@@ -58,6 +58,10 @@ POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes i
 # P ~ eps^2 bound for a tilt or offset eps, so this flags eps <~ 1e-12, where a whole circle of
 # configurations reaches the pose to within the residual tolerance. Above it, P is accurate.
 CONTINUUM_ZERO = 1e-24
+# max|P| below this times its bound (and S reachable, not a continuum): ``near_continuum``, a
+# warning that the number of isolated IKS depends on rounding (the pose is within rounding
+# reach of the continuum family, see .continua.continuum_band). Measured, not a proof: MEASURED
+NEAR_CONTINUUM = 1e-16
 # |G_sigma| below this times its scale is rounding noise (G's terms are bounded by the scale and
 # each carries a few ulps): a secant step from there cannot improve the root, so none is taken.
 # Above it (a root of the squared P near a double root is only sqrt(eps)-accurate) the refinement
@@ -313,12 +317,13 @@ def circle_reachable(TE, table):
 
 @njit(cache=True)
 def tangency_samples(TE, table, samples, mags):
-    """``P`` at the :data:`.circle.N_SAMPLES` angles into ``samples``; returns ``(jmax, vanishes)``.
+    """``P`` at the :data:`.circle.N_SAMPLES` angles into ``samples``; returns ``(jmax, vanishes, ratio)``.
 
     ``mags`` gets the size of each sample's two terms, ``|lhs| + |rhs|``: a sample is off by a
     few ulps of it, however small the difference. ``jmax`` is the sample of largest ``|P|``;
     ``vanishes``: ``P == 0`` to rounding, or within rounding of the continuum family (see
-    :data:`CONTINUUM_ZERO`).
+    :data:`CONTINUUM_ZERO`). ``ratio`` is ``max|P|`` over its bound (``inf`` for a zero bound), the
+    distance to the continuum family that :data:`NEAR_CONTINUUM` flags.
     """
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     pmax = 0.0
@@ -334,26 +339,28 @@ def tangency_samples(TE, table, samples, mags):
         if abs(samples[j]) > pmax:
             pmax = abs(samples[j])
             jmax = j
-    return jmax, pmax <= POLY_ZERO * mag or pmax <= CONTINUUM_ZERO * bound
+    ratio = pmax / bound if bound > 0.0 else np.inf
+    return jmax, pmax <= POLY_ZERO * mag or pmax <= CONTINUUM_ZERO * bound, ratio
 
 
 @njit(cache=True)
 def continuum_status(TE, table, samples, mags):
-    """Decide the continua before any root is sought: ``(jmax, decided, infinite)``.
+    """Decide the continua before any root is sought: ``(jmax, decided, infinite, ratio)``.
 
     Fills ``samples`` with ``P`` and ``mags`` with the sizes of its terms (see
     :func:`tangency_samples`). If ``P`` vanishes, every
     reachable point of ``S`` satisfies the tangency: a continuum iff some point is reachable
     (for ``p_E`` on the axis and ``z_E = +-z1``, all of ``S`` or none of it, see
     :func:`.continua.continuum_band`), else no IKS; ``decided`` either way. Otherwise the
-    one other continuum, at an axis point (:func:`axis_continuum`).
+    one other continuum, at an axis point (:func:`axis_continuum`). ``ratio`` as in
+    :func:`tangency_samples`.
     """
-    jmax, vanishes = tangency_samples(TE, table, samples, mags)
+    jmax, vanishes, ratio = tangency_samples(TE, table, samples, mags)
     if vanishes:
-        return jmax, True, circle_reachable(TE, table)
+        return jmax, True, circle_reachable(TE, table), ratio
     if axis_continuum(TE, table):
-        return jmax, True, True
-    return jmax, False, False
+        return jmax, True, True, ratio
+    return jmax, False, False, ratio
 
 
 @njit(cache=True)
@@ -461,19 +468,20 @@ _W_SIZE = _W_Q + 6
 @njit(cache=True)
 def solve_pose_exact(TE, table, Q, R, L):
     """All IKS of one pose into ``Q`` (rows), ``R`` (residuals) and ``L`` (labels, (32, 4) int8,
-    :mod:`.labels`); returns ``(count, infinite)``."""
+    :mod:`.labels`); returns ``(count, infinite, ratio)``, ``ratio`` the distance to the
+    continuum family of :func:`tangency_samples` (``inf`` for a pose beyond reach, not sampled)."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
     if dist > (a2 + d4 + a5) * (1.0 + 1e-12):
-        return 0, False
+        return 0, False, np.inf
     m = N_SAMPLES
     nc = SAMPLE_TO_POLY.shape[0]
     work = np.empty(_W_SIZE)
     samples = work[_W_SAMPLES : _W_SAMPLES + m]
     mags = work[_W_MAGS : _W_MAGS + m]
-    jmax, decided, infinite = continuum_status(TE, table, samples, mags)
+    jmax, decided, infinite, ratio = continuum_status(TE, table, samples, mags)
     if decided:
-        return 0, infinite
+        return 0, infinite, ratio
     # Put u = infinity (psi = pi) at the largest sample, so no root sits near it.
     phi0 = 2 * np.pi * jmax / m - np.pi
     coeffs = work[_W_COEFFS : _W_COEFFS + nc]
@@ -505,7 +513,7 @@ def solve_pose_exact(TE, table, Q, R, L):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
     sort_solutions(Q, R, L, count)
     count = merge_joined(TE, table, Q, R, L, count, fr, q)
-    return count, False
+    return count, False, ratio
 
 
 @njit(cache=True)
@@ -525,7 +533,7 @@ def solve_batch_exact(Ts, table):
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     L = np.empty((MAX_SOL, 4), dtype=np.int8)  # the labels are not part of these outputs
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k] = solve_pose_exact(Ts[k], table, Q[k], R[k], L)
+        cnt[k], inf[k], _ratio = solve_pose_exact(Ts[k], table, Q[k], R[k], L)
     return Q, R, cnt, inf
 
 
@@ -535,7 +543,7 @@ def solve_batch_exact_parallel(Ts, table):
     every pose is solved by the same serial code into its own rows)."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in prange(Ts.shape[0]):
-        c, i = solve_pose_exact(Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
+        c, i, _ratio = solve_pose_exact(Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
         cnt[k] = c
         inf[k] = i
     return Q, R, cnt, inf

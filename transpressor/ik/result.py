@@ -25,6 +25,11 @@ class IKResult:
     method : solver that produced the result.
     pose : the ``(4, 4)`` target (rotation projected onto SO(3)).
     config_names : configuration names given by a closed-form solver, if any.
+    near_continuum : a warning (measured, not a proof): the pose is within rounding reach of
+        the continuum family (``p_E`` on the ``z1`` axis, ``z_E = +-z1``, inside
+        :func:`~transpressor.ik.continua.continuum_band`) without being a continuum itself, so
+        the number of isolated IKS here depends on rounding; treat the pose as singular
+        (threshold :data:`~transpressor.ik.exact.NEAR_CONTINUUM`). Never set with ``infinite``.
     """
 
     q: np.ndarray
@@ -34,9 +39,12 @@ class IKResult:
     method: str
     pose: np.ndarray = field(repr=False)
     config_names: tuple[str, ...] | None = field(default=None, repr=False)
+    near_continuum: bool = False
 
     @classmethod
-    def _trusted(cls, q, residuals, labels, infinite: bool, method: str, pose, config_names) -> "IKResult":
+    def _trusted(
+        cls, q, residuals, labels, infinite: bool, method: str, pose, config_names, near_continuum: bool = False
+    ) -> "IKResult":
         """A result from arrays the batch solver made, without the dataclass ``__init__``.
 
         The frozen ``__init__`` sets each field through ``object.__setattr__`` (about half
@@ -45,7 +53,8 @@ class IKResult:
         """
         self = object.__new__(cls)
         self.__dict__.update(
-            q=q, residuals=residuals, labels=labels, infinite=infinite, method=method, pose=pose, config_names=config_names
+            q=q, residuals=residuals, labels=labels, infinite=infinite, method=method, pose=pose,
+            config_names=config_names, near_continuum=near_continuum,
         )
         return self
 
@@ -108,6 +117,8 @@ class IKResult:
         if self.infinite:
             return "infinitely many solutions (a continuous family)"
         lines = [f"{self.count} solution(s) [{self.method}]"]
+        if self.near_continuum:
+            lines.append(NEAR_CONTINUUM_WARNING)
         if self.count:
             paper = self.paper_names
             det = "" if det_j is None else "      det J"
@@ -120,13 +131,14 @@ class IKResult:
         return "\n".join(lines)
 
     def to_dict(self, det_j=None) -> dict:
-        """JSON-ready dictionary: ``{"pose", "count", "infinite", "method", "solutions"}`` with
-        one :func:`solution_record` per row (``det_J`` when ``det_j`` is given, else ``None``)."""
+        """JSON-ready dictionary: ``{"pose", "count", "infinite", "near_continuum", "method",
+        "solutions"}`` with one :func:`solution_record` per row (``det_J`` when ``det_j`` is given, else ``None``)."""
         paper = self.paper_names
         return {
             "pose": np.asarray(self.pose, dtype=float).tolist(),
             "count": self.count,
             "infinite": self.infinite,
+            "near_continuum": bool(self.near_continuum),
             "method": self.method,
             "solutions": [
                 solution_record(self.q[i], self.labels[i], None if det_j is None else float(det_j[i]),
@@ -134,6 +146,12 @@ class IKResult:
                 for i in range(self.count)
             ],
         }
+
+
+NEAR_CONTINUUM_WARNING = (
+    "warning: near a continuum of IKS (p_E near the z1 axis, z_E near +-z1): "
+    "the number of isolated IKS here depends on rounding; treat the pose as singular"
+)
 
 
 def solution_record(q, labels, det_j: float | None, residual: float | None, paper_name: str | None) -> dict:
@@ -208,6 +226,8 @@ class IKBatch(Sequence[IKResult]):
     labels : ``(total, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b``.
     offsets : ``(N + 1,)`` int, non-decreasing, ``offsets[0] = 0``, ``offsets[-1] = total``.
     infinite : ``(N,)`` bool, the pose has a continuum of solutions (and no rows).
+    near_continuum : ``(N,)`` bool or ``None`` (all False), the warning of
+        :attr:`IKResult.near_continuum`: the count of that pose depends on rounding.
     poses : ``(N, 3, 4)`` or ``(N, 4, 4)`` float, the targets (only the top three rows are kept).
     method : solver of the poses not in ``names``.
     names : ``{pose index: configuration names}`` of the poses solved in closed form
@@ -215,7 +235,7 @@ class IKBatch(Sequence[IKResult]):
         :class:`ClosedNames` (built per pose on access).
     """
 
-    def __init__(self, q, residuals, labels, offsets, infinite, poses, method: str, names=None) -> None:
+    def __init__(self, q, residuals, labels, offsets, infinite, poses, method: str, names=None, near_continuum=None) -> None:
         offsets = np.asarray(offsets, dtype=np.int64)
         n = len(offsets) - 1
         total = int(offsets[-1]) if n >= 0 else -1
@@ -225,6 +245,7 @@ class IKBatch(Sequence[IKResult]):
             ("residuals", np.shape(residuals) == (total,), f"have shape ({total},)"),
             ("labels", np.shape(labels) == (total, 4), f"have shape ({total}, 4)"),
             ("infinite", np.shape(infinite) == (n,), f"have shape ({n},)"),
+            ("near_continuum", near_continuum is None or np.shape(near_continuum) == (n,), f"have shape ({n},)"),
             ("poses", np.shape(poses)[:1] == (n,) and np.shape(poses)[1:] in ((3, 4), (4, 4)), f"have shape ({n}, 3 or 4, 4)"),
         )
         for name, ok, what in checks:
@@ -235,15 +256,17 @@ class IKBatch(Sequence[IKResult]):
         self._labels = np.asarray(labels, dtype=np.int8)
         self._offsets = offsets
         self._infinite = np.asarray(infinite, dtype=bool)
+        self._near = np.zeros(n, dtype=bool) if near_continuum is None else np.asarray(near_continuum, dtype=bool)
         self._poses = np.asarray(poses, dtype=float)[:, :3, :]
         self._method = method
         self._names = names if isinstance(names, ClosedNames) else dict(names or {})
 
     @classmethod
-    def _trusted(cls, q, residuals, labels, offsets, infinite, poses, method: str, names) -> "IKBatch":
+    def _trusted(cls, q, residuals, labels, offsets, infinite, poses, method: str, names, near_continuum) -> "IKBatch":
         """A batch from arrays the batch solver made (right dtypes and shapes): no checks, no copies."""
         self = cls.__new__(cls)
         self._q, self._r, self._labels, self._offsets, self._infinite = q, residuals, labels, offsets, infinite
+        self._near = near_continuum
         self._poses, self._method, self._names = poses, method, {} if names is None else names
         return self
 
@@ -279,6 +302,11 @@ class IKBatch(Sequence[IKResult]):
         return self._infinite
 
     @property
+    def near_continuum(self) -> np.ndarray:
+        """``(N,)`` bool: the warning of :attr:`IKResult.near_continuum` (count depends on rounding)."""
+        return self._near
+
+    @property
     def pose_index(self) -> np.ndarray:
         """``(total,)`` index of the pose each solution belongs to."""
         return np.repeat(np.arange(len(self)), self.count)
@@ -308,7 +336,7 @@ class IKBatch(Sequence[IKResult]):
         names = self._names.get(i)
         return IKResult._trusted(
             self._q[lo:hi], self._r[lo:hi], self._labels[lo:hi], bool(self._infinite[i]),
-            self._method if names is None else "analytic", pose, names,
+            self._method if names is None else "analytic", pose, names, bool(self._near[i]),
         )
 
     def __getitem__(self, index):
@@ -349,7 +377,8 @@ class IKBatch(Sequence[IKResult]):
         if isinstance(self._names, ClosedNames):
             names = self._names.take(sel, rows, offs)
         return IKBatch(
-            self._q[rows], self._r[rows], self._labels[rows], offs, self._infinite[sel], self._poses[sel], self._method, names
+            self._q[rows], self._r[rows], self._labels[rows], offs, self._infinite[sel], self._poses[sel], self._method, names,
+            self._near[sel],
         )
 
     def __repr__(self) -> str:

@@ -25,7 +25,7 @@ def solve_pose_sampling(TE, table, n, Q, R, L):
     """IKS of one pose into ``Q``/``R`` and their labels into ``L`` (as :func:`.exact.solve_pose_exact`);
     returns ``(count, infinite)``."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
-    _jmax, decided, infinite = continuum_status(TE, table, np.empty(N_SAMPLES), np.empty(N_SAMPLES))
+    _jmax, decided, infinite, _ratio = continuum_status(TE, table, np.empty(N_SAMPLES), np.empty(N_SAMPLES))
     if decided:
         return 0, infinite
     fr = np.empty((7, 4, 4))
