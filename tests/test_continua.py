@@ -7,7 +7,7 @@ import pytest
 from oracle import match, multistart_solutions
 
 from transpressor import Transpressor
-from transpressor.ik import continuum_band, zaxis_continuum_heights
+from transpressor.ik import continuum_band, ik_batch, zaxis_continuum_heights
 from transpressor.poses import paper_pose
 
 METHODS = ("auto", "analytic", "exact", "sampling")
@@ -127,3 +127,122 @@ def test_vertical_pose_with_s_through_the_axis():
     oracle = multistart_solutions(r, T, starts=1000)
     assert a.count == e.count == len(oracle) == 8
     assert match(a.q, oracle).all() and match(e.q, oracle).all()
+
+
+# ---------------------------------------------------------------- near_continuum (the warning)
+def _near_pose(r, kind, eps, h, yaw=0.3, down=False):
+    """A pose ``eps`` from the continuum family: ``z_E`` tilted by ``eps`` about ``x``, or ``p_E``
+    moved by ``eps`` along ``x``, from ``p_E = (0, 0, h)``, ``z_E = +-z1``."""
+    T = _axis_pose(h, down, yaw, x=eps if kind == "offset" else 0.0)
+    if kind == "tilt":
+        c, s = math.cos(eps), math.sin(eps)
+        T[:3, :3] = np.array([[1, 0, 0], [0, c, -s], [0, s, c]]) @ T[:3, :3]
+    return T
+
+
+def _mid_band(r):
+    lo, hi = continuum_band(r)[-1]
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.parametrize("params", DESIGNS[:2], ids=lambda p: "a2={},d4={},a5={},d1={}".format(*p))
+@pytest.mark.parametrize("kind", ["tilt", "offset"])
+def test_near_continuum_flags_tiny_tilts_and_offsets_only(params, kind):
+    r = Transpressor(*params)
+    h = _mid_band(r)
+    for down in (False, True):
+        for eps in (1e-3, 1e-5):
+            res = r.ik(_near_pose(r, kind, eps, h, down=down))
+            assert not res.near_continuum and not res.infinite and res.count > 0
+        for eps in (1e-9, 1e-10):
+            for method in ("auto", "exact", "sampling"):
+                res = r.ik(_near_pose(r, kind, eps, h, down=down), method=method)
+                # never a plain count: a warning, or (closer still, within CONTINUUM_ZERO) a continuum
+                assert res.near_continuum != res.infinite, (eps, method)
+                assert res.near_continuum or eps < 1e-9, (eps, method)
+                # what it warns about: nearly singular IKS (sigma_min(J) ~ eps, independent of the flag)
+                if res.count:
+                    smin = min(np.linalg.svd(r.jacobian(q), compute_uv=False)[-1] for q in res.q)
+                    assert smin < 1e-6
+
+
+def test_continua_and_vertical_poses_off_the_axis_are_not_flagged():
+    r = Transpressor()
+    h = _mid_band(r)
+    on = r.ik(_axis_pose(h, False))
+    assert on.infinite and not on.near_continuum  # decided, not a warning
+    for x in (0.3, 1.1):
+        for method in ("auto", "exact"):
+            res = r.ik(_axis_pose(h, True, x=x), method=method)
+            assert res.count > 0 and not res.near_continuum
+
+
+def test_generic_poses_are_never_flagged():
+    r = Transpressor()
+    Ts = r.fk(np.random.default_rng(11).uniform(-np.pi, np.pi, (1000, 6)))
+    res = r.ik_batch(Ts)
+    assert res.near_continuum.shape == (1000,) and res.near_continuum.dtype == bool
+    assert not res.near_continuum.any()
+
+
+def _mixed_poses(r, n_random=70):
+    h = _mid_band(r)
+    near = [_near_pose(r, k, e, h, yaw=0.1 * i) for i, (k, e) in enumerate(
+        [(k, e) for k in ("tilt", "offset") for e in (1e-3, 1e-6, 1e-8, 1e-9, 1e-10)])]
+    Ts = np.concatenate([np.array(near), r.fk(np.random.default_rng(2).uniform(-np.pi, np.pi, (n_random, 6)))])
+    return Ts[np.random.default_rng(4).permutation(len(Ts))]
+
+
+def test_near_continuum_is_the_same_serial_threaded_single_batch_chunked_and_sliced():
+    r = Transpressor()
+    Ts = _mixed_poses(r)
+    one = r.ik_batch(Ts, threads=1)
+    flags = one.near_continuum
+    assert 3 <= flags.sum() <= 10  # some near poses flagged, the far ones not
+    assert np.array_equal(r.ik_batch(Ts, threads=2).near_continuum, flags)
+    assert np.array_equal(ik_batch(r.table, Ts, chunk=16).near_continuum, flags)
+    assert np.array_equal(np.concatenate([b.near_continuum for b in r.ik_iter(Ts, chunk=32)]), flags)
+    assert [r.ik(T).near_continuum for T in Ts] == flags.tolist()
+    assert [res.near_continuum for res in one] == flags.tolist()
+    assert np.array_equal(one[1::3].near_continuum, flags[1::3])
+    assert np.array_equal(one[5:40].near_continuum, flags[5:40])
+
+
+def test_near_continuum_through_a_cell_and_limits():
+    base = np.eye(4)
+    base[:3, 3] = [0.4, -0.2, 0.1]
+    tool = np.eye(4)
+    tool[2, 3] = 0.15
+    bare = Transpressor()
+    flange = _mixed_poses(bare, 10)
+    world = base @ flange @ tool
+    want = bare.ik_batch(flange).near_continuum
+    assert want.any()
+    cell = Transpressor(tool=tool, base=base)
+    assert [res.near_continuum for res in cell.ik_batch(world)] == want.tolist()
+    assert [cell.ik(T).near_continuum for T in world] == want.tolist()
+    limited = Transpressor(limits=np.tile([-3.0, 3.0], (6, 1)))
+    assert [limited.ik(T).near_continuum for T in flange] == want.tolist()
+
+
+def test_near_continuum_in_json_table_and_cli():
+    import json
+
+    from click.testing import CliRunner
+
+    from transpressor.cli import main
+    from transpressor.ik.result import NEAR_CONTINUUM_WARNING
+
+    r = Transpressor()
+    T = _near_pose(r, "tilt", 1e-9, _mid_band(r))
+    res = r.ik(T)
+    assert res.to_dict()["near_continuum"] is True
+    lines = res.table().splitlines()
+    assert lines[1] == NEAR_CONTINUUM_WARNING and "rounding" in lines[1]
+    far = r.ik(_near_pose(r, "tilt", 1e-3, _mid_band(r)))
+    assert far.to_dict()["near_continuum"] is False and NEAR_CONTINUUM_WARNING not in far.table()
+    run = CliRunner().invoke(main, ["ik", "--json", "--matrix", *(repr(float(v)) for v in T.ravel())])
+    assert run.exit_code == 0, run.output
+    assert json.loads(run.output)["poses"][0]["near_continuum"] is True
+    run = CliRunner().invoke(main, ["ik", "--matrix", *(repr(float(v)) for v in T.ravel())])
+    assert run.exit_code == 0 and NEAR_CONTINUUM_WARNING in run.output.splitlines()

@@ -60,7 +60,14 @@ POLY_ZERO = 1e-12  # max|P| below this times the size of its terms: P vanishes i
 CONTINUUM_ZERO = 1e-24
 # max|P| below this times its bound (and S reachable, not a continuum): ``near_continuum``, a
 # warning that the number of isolated IKS depends on rounding (the pose is within rounding
-# reach of the continuum family, see .continua.continuum_band). Measured, not a proof: MEASURED
+# reach of the continuum family, see .continua.continuum_band). Measured, not a proof: tilt and
+# offset sweeps eps = 1e-4..1e-13 (half decades) of p_E = (0, 0, h), z_E = +-z1, h inside the
+# band, 6 random rays per kind, designs (3, 2, .5, 0), (2.5, 1, .4, .7), (1.2, 1.5, .8, -.4):
+# the ratio is ~ c eps^2 (c in 2e-4..5e-1 along the rays); the count equals the one at
+# eps = 1e-4 (8 everywhere) down to ratio 1e-24, differs at some ratio <= 1.9e-22 (worst,
+# design 3, offset; eps <= 1e-10, counts 0..16) and is a continuum below CONTINUUM_ZERO.
+# 1e-16 keeps a margin of 5e5 over the largest wrong ratio; it flags every ray at eps <= 1e-8
+# and none at eps >= 1e-6 (20,000 random poses fk(q): min ratio 9e-6).
 NEAR_CONTINUUM = 1e-16
 # |G_sigma| below this times its scale is rounding noise (G's terms are bounded by the scale and
 # each carries a few ulps): a secant step from there cannot improve the root, so none is taken.
