@@ -19,6 +19,17 @@ def test_help_lists_commands():
         assert cmd in out.output
 
 
+def test_help_summaries_are_whole_sentences_at_80_columns():
+    out = CliRunner().invoke(main, ["--help"], terminal_width=80)
+    listing = out.output.split("Commands:")[1]
+    assert "..." not in listing  # no summary cut mid-phrase
+    for name, cmd in main.commands.items():
+        first = cmd.get_short_help_str(limit=10_000)
+        assert first.endswith((".", ")")) and not first.endswith(("Sect.", "e.g.", "i.e.")), (name, first)  # a whole sentence
+        words = " ".join(listing.split())
+        assert f"{name} {first}" in words, name
+
+
 def test_ik_json_paper_pose_matches_python_api():
     out = _run("ik", "--json")  # default pose: the paper's, p_Ez = sqrt(5)
     assert out.exit_code == 0, out.output

@@ -515,7 +515,7 @@ def _check_sweep(grid_n, a2_range, a5_range, poses, workers, yes, **_) -> None:
     check_size(f"sweep of {designs:,} designs x {poses:,} poses = {designs * poses:,} IK solves", seconds, nbytes, yes, "--grid or --poses")
 
 
-@main.command()
+@main.command(short_help="Sweep designs (a2/d4, a5/d4) with d4 = 1: largest IKS count, share of 16, Sect. 4 path certified.")
 @click.option("--grid", "grid_n", type=click.IntRange(min=1), default=20, show_default=True, help="Designs per axis.")
 @click.option("--a2-range", type=FINITE, nargs=2, default=(1.05, 4.0), show_default=True, help="a2/d4 from, to.")
 @click.option("--a5-range", type=FINITE, nargs=2, default=(0.02, 1.5), show_default=True, help="a5/d4 from, to.")

@@ -110,6 +110,18 @@ class OneLineGroup(click.Group):
         with one_line_errors(ctx):
             return super().invoke(ctx)
 
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """The command list with each command's whole first sentence, wrapped (click's default
+        cuts it to the terminal width with "...", mid-phrase)."""
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is not None and not cmd.hidden:
+                rows.append((name, cmd.get_short_help_str(limit=10_000)))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
 
 class FiniteFloat(click.ParamType):
     """A float option that refuses ``nan`` and ``inf`` while parsing, naming the option."""
