@@ -232,3 +232,10 @@ def test_find_path_with_limits_prefers_a_construction_inside_them():
     bound = find_path(r, Q[4], Q[5], limits=r.joint_limits)
     assert bound.status == "certified" and path_within_limits(bound.certificate.waypoints, r.joint_limits)
     assert certify_path(r, bound.certificate.waypoints).certified
+    assert free.within_limits is None and bound.within_limits is True  # no limits given: not judged
+    # limits no construction can stay in (joint 6 pinned away from both ends): certified, and says it leaves them
+    tight = np.array(r.joint_limits, dtype=float)
+    tight[5] = [Q[4][5] + 0.1, Q[4][5] + 0.2]
+    out = find_path(r, Q[4], Q[5], limits=tight)
+    assert out.status == "certified" and out.within_limits is False and "leaves the joint limits" in out.reason
+    assert not path_within_limits(out.certificate.waypoints, tight)

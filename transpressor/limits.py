@@ -94,7 +94,8 @@ def find_path_within_limits(robot, q0, q1):
     if not cert.certified:  # rounding moved a waypoint onto a singularity: not expected, never hidden
         why = f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}"
         return dataclasses.replace(result, status="not_found", reason=why, certificate=cert), None, False
-    return dataclasses.replace(result, certificate=cert), W, path_within_limits(W, robot.joint_limits)
+    inside = path_within_limits(W, robot.joint_limits)
+    return dataclasses.replace(result, certificate=cert, within_limits=inside), W, inside
 
 
 def lifts(q, limits) -> tuple[np.ndarray, np.ndarray]:

@@ -31,13 +31,16 @@ class PathResult:
     expected within a class, see ``docs/aspects.md``). ``method``: the construction of the
     certified path, ``"linear"`` (a straight joint path over a ``2 pi`` lift), ``"fibration"``
     (fibre coordinates over the straight base path) or ``"fibration-via-c4"`` (over the base
-    route through ``c4^2 = 1``); ``None`` otherwise.
+    route through ``c4^2 = 1``); ``None`` otherwise. ``within_limits``: for a certified path
+    found with joint limits, whether the whole path stays inside them (exact, piecewise linear:
+    :func:`transpressor.limits.path_within_limits`); ``None`` when no limits were given.
     """
 
     status: str
     reason: str
     certificate: PathCertificate | None = None
     method: str | None = None
+    within_limits: bool | None = None
 
     @property
     def waypoints(self) -> np.ndarray | None:
@@ -162,8 +165,7 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     q_from, q_to : ``(6,)`` joint vectors (DH, radians, any lift).
     limits : optional ``(6, 2)`` joint limits: constructions whose certified path leaves them
         are passed over for the next (every via-``c4`` route is then tried); if all leave them,
-        the first certified path is returned with ``reason`` saying so (check it with
-        :func:`transpressor.limits.path_within_limits`).
+        the first certified path is returned with ``within_limits=False`` and ``reason`` saying so.
 
     Returns
     -------
@@ -171,6 +173,14 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
         With the certificate (its ``waypoints`` start at ``q_from`` and end at a ``2 pi``
         lift of ``q_to``) and the ``method`` used.
     """
+    result = _find_path(robot, q_from, q_to, limits)
+    if limits is None or result.status != "certified":
+        return result
+    return dataclasses.replace(result, within_limits=path_within_limits(result.certificate.waypoints, as_limits(limits)))
+
+
+def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
+    """:func:`find_path` without the final limits check."""
     q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
     if robot.joint_offset is not None or robot.joint_sign is not None:
         raise ValueError(JOINT_MAP_REFUSAL)

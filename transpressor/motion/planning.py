@@ -210,7 +210,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
         cert = certify_path(robot, W)
         if not cert.certified or not _inside(W[-1], lim):
             return None, f"find_path's path, ended on the next branch's sample, is not certified: {cert.reason}"
-        res = PathResult("certified", res.reason, cert, res.method)
+        res = PathResult("certified", res.reason, cert, res.method, within_limits=True)
     return res, shift
 
 
