@@ -12,7 +12,7 @@ from flint import arb, ctx
 from scipy.optimize import brentq
 
 from transpressor import Transpressor
-from transpressor.certify import TAU, _constants, _reduce, _sin_cos, _TWO_PI, _TWO_PI_SHIFT, det_and_gradient
+from transpressor.certify import TAU, _constants, _reduce, sin_cos_within_tau, _TWO_PI, _TWO_PI_SHIFT, det_and_gradient
 from transpressor.paths import certify_path
 
 R = Transpressor()
@@ -84,13 +84,13 @@ def test_reduction_of_an_exact_sum_matches_arb():
 
 def test_certifier_sin_cos_meet_the_error_model():
     """The proof needs |c - cos x|, |s - sin x| <= TAU for the values the certifier uses, for every
-    float x: check _sin_cos against 1200-bit arb, up to 1e300, also when ctx.prec was lowered
+    float x: check sin_cos_within_tau against 1200-bit arb, up to 1e300, also when ctx.prec was lowered
     (ctx is global: another thread may have changed it)."""
     rng = np.random.default_rng(2)
     x = rng.choice([-1, 1], 1500) * 10.0 ** rng.uniform(-3, 300, 1500)
     x[:3] = (0.0, np.pi, 1.7976931348623157e308)
     ctx.prec = 12
-    c, s = _sin_cos(x)
+    c, s = sin_cos_within_tau(x)
     assert ctx.prec == 12  # restored
     ctx.prec = 1200
     worst = max(

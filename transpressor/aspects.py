@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from .certify import TAU, sin_cos_within_tau
 from .robot import Transpressor
 from .singularity import ASPECTS, det_scale
 
@@ -38,17 +39,19 @@ def shoulder_flip(q) -> np.ndarray:
 # --------------------------------------------------------------------------- interval arithmetic
 # Float intervals made outward by margins rather than by directed rounding: every cell is
 # widened by CELL_PAD rad (so the closed cells overlap and cover the torus although their
-# float borders are rounded), every sine or cosine by TRIG_PAD (numpy's sin/cos are
-# accurate to about 1 ulp), and B by B_PAD times its scale (B takes ~15 float operations on
-# numbers of size <= det_scale, each with relative error <= 2^-53).
+# float borders are rounded), every sine or cosine by TRIG_PAD (the end values come from arb
+# balls, within TAU = 4u < TRIG_PAD of the true ones on every machine: certify.sin_cos_within_tau),
+# and B by B_PAD times its scale (B takes ~15 float operations on numbers of size <= det_scale,
+# each with relative error <= 2^-53).
 CELL_PAD = 1e-12
 TRIG_PAD = 1e-15
+assert TRIG_PAD > TAU
 B_PAD = 1e-12
 
 
 def _sin_range(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Enclosure of ``sin`` over ``[lo, hi]`` (elementwise, ``hi - lo < 2 pi``)."""
-    a, b = np.sin(lo), np.sin(hi)
+    a, b = sin_cos_within_tau(lo)[1], sin_cos_within_tau(hi)[1]
     vmin, vmax = np.minimum(a, b), np.maximum(a, b)
     top = np.floor((hi - np.pi / 2) / (2 * np.pi)) >= np.ceil((lo - np.pi / 2) / (2 * np.pi))
     bot = np.floor((hi + np.pi / 2) / (2 * np.pi)) >= np.ceil((lo + np.pi / 2) / (2 * np.pi))

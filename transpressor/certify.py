@@ -33,7 +33,7 @@ with ``C_j = sum_mon |c| (multiplicity of joint j in mon)``.
 *Evaluation error.* The evaluated expressions use only ``+ - *`` on floats and on
 ``sin``/``cos`` values with absolute error ``<= tau = 4u`` (two ulps of 1). Those values
 are not the platform's ``sin``/``cos`` (whose accuracy is a vendor's claim, not a proof):
-:func:`_sin_cos` takes them from arb balls around the exact float argument and checks the
+:func:`sin_cos_within_tau` takes them from arb balls around the exact float argument and checks the
 radius, so the bound holds on every machine. With at most 16 roundings on
 any monomial's path through the expression tree, ``|f_hat - f(t_hat)| <= E_f = 2^-47 A`` and
 ``|g_hat_j - d_j f(t_hat)| <= E_j = 2^-47 C_j`` where ``A = sum |c|``, plus an underflow
@@ -70,7 +70,7 @@ from .robot import Transpressor
 from .validation import joint_batch
 
 U = 2.0**-53  # unit roundoff of binary64, round to nearest
-TAU = 4 * U  # absolute error of the sin/cos values, proven by _sin_cos (one rounding of an arb ball)
+TAU = 4 * U  # absolute error of the sin/cos values, proven by sin_cos_within_tau (one rounding of an arb ball)
 EVAL_ERR = 2.0**-47  # >= gamma_16 (1 + tau)^4 + (1 + tau)^4 - 1: evaluation error per unit of sum |c|
 UP = 1.0 + 2.0**-44  # inflates a computed nonnegative bound over its own rounding (>= 1 + 2 gamma_60)
 DOWN = 1.0 - 2.0**-51  # shrinks a computed positive difference below the exact one
@@ -159,7 +159,7 @@ def _interval_kernel(a, b, m, t, c, s, delta, d_hat, eps, C, coef, M, EF, EG, a2
     """The acceptance test of the module docstring for each interval ``[a_i, b_i]`` (scalar loop).
 
     ``m = fl((a + b) / 2)``, ``t = fl(r_hat + fl(m d_hat))`` and ``c, s`` its cosines and sines
-    within ``TAU`` (:func:`_sin_cos`). Returns
+    within ``TAU`` (:func:`sin_cos_within_tau`). Returns
     ``(f_hat, ok, point_ok, lower)``.
     """
     n = a.shape[0]
@@ -293,7 +293,7 @@ _TRIG_PREC = 64  # bits of the arb sin/cos balls: radius ~2^-64, far inside TAU 
 _TRIG_RAD = 2.0**-60  # accepted ball radius: |float(mid) - true| <= ulp(1) + radius < TAU
 
 
-def _sin_cos(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def sin_cos_within_tau(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``cos(t)``, ``sin(t)`` of float angles, each within ``TAU`` of the true value, proven.
 
     arb evaluates the exact float argument (any size: arb reduces it with as many bits as
@@ -346,7 +346,7 @@ class _Segment:
         """
         m = 0.5 * (a + b)
         t = self.r_hat[None, :] + m[:, None] * self.d_hat[None, :]
-        c, sn = _sin_cos(t)
+        c, sn = sin_cos_within_tau(t)
         r = self.robot
         f, ok, point_ok, lower = _interval_kernel(
             a, b, m, t, c, sn, self.delta, self.d_hat, self.eps, self.C, self.coef, self.M, self.EF, self.EG, r.a2, r.d4, r.a5
