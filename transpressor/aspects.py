@@ -51,7 +51,7 @@ B_PAD = 1e-12
 
 def _sin_range(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Enclosure of ``sin`` over ``[lo, hi]`` (elementwise, ``hi - lo < 2 pi``)."""
-    a, b = sin_cos_within_tau(lo)[1], sin_cos_within_tau(hi)[1]
+    a, b = sin_cos_within_tau(np.stack([lo, hi]))[1]  # one pass over both ends
     vmin, vmax = np.minimum(a, b), np.maximum(a, b)
     top = np.floor((hi - np.pi / 2) / (2 * np.pi)) >= np.ceil((lo - np.pi / 2) / (2 * np.pi))
     bot = np.floor((hi + np.pi / 2) / (2 * np.pi)) >= np.ceil((lo + np.pi / 2) / (2 * np.pi))

@@ -10,7 +10,7 @@ the robot's own joint coordinates (the URDF's, see :mod:`transpressor.cell`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -72,9 +72,7 @@ def find_path_within_limits(robot, q0, q1):
     none was certified) and whether they lie inside :attr:`robot.joint_limits` (exact,
     :func:`path_within_limits`).
     """
-    import dataclasses
-
-    from .certify import certify_path
+    from .certify import certify_path  # here: certify imports robot, which imports this module
     from .paths import find_path
     from .robot import Transpressor
 
@@ -93,9 +91,9 @@ def find_path_within_limits(robot, q0, q1):
     cert = certify_path(robot, W)
     if not cert.certified:  # rounding moved a waypoint onto a singularity: not expected, never hidden
         why = f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}"
-        return dataclasses.replace(result, status="not_found", reason=why, certificate=cert), None, False
+        return replace(result, status="not_found", reason=why, certificate=cert), None, False
     inside = path_within_limits(W, robot.joint_limits)
-    return dataclasses.replace(result, certificate=cert, within_limits=inside), W, inside
+    return replace(result, certificate=cert, within_limits=inside), W, inside
 
 
 def lifts(q, limits) -> tuple[np.ndarray, np.ndarray]:

@@ -183,7 +183,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
     for lift, shift in inside:
         cert = certify_path(robot, np.stack([q_from, lift]))
         if cert.certified:
-            return PathResult("certified", "linear path", cert), shift
+            return PathResult("certified", "linear path", cert, within_limits=True), shift
     if not search:
         return None, "no certified path inside the limits (linear lifts)"
     # one intermediate waypoint, the midpoint moved along one joint (the paper's adjustment, any joint)
@@ -197,7 +197,7 @@ def _reconfiguration(robot, T: Tracking, q_from, q_to, rest, search: bool = True
                     continue
                 cert = certify_path(robot, np.stack([q_from, w, lift]))
                 if cert.certified:
-                    return PathResult("certified", f"midpoint moved by {amount:+g} rad in joint {jnt + 1}", cert), shift
+                    return PathResult("certified", f"midpoint moved by {amount:+g} rad in joint {jnt + 1}", cert, within_limits=True), shift
     res = find_path(robot, q_from, q_to, limits=lim)  # constructions inside the limits first
     if res.status != "certified":
         return None, f"find_path: {res.status} ({res.reason})"
