@@ -162,7 +162,7 @@ def test_unremovable_bad_chunk_stops_the_run_naming_it(tmp_path):
     f.unlink()
     f.mkdir()  # cannot be read, nor removed by unlink
     (f / "x").write_text("")
-    with pytest.raises(StoreError, match=f"^{f}: unreadable"):
+    with pytest.raises(StoreError, match=f"^{f}: is a directory, and it cannot be removed"):
         run_squares(tmp_path / "s")
 
 

@@ -13,6 +13,7 @@ from .cli_checks import (
     FINITE, IK_RATE, IMAGE_SUFFIXES, OneLineError, OneLineGroup, check_size, dumps, load_pose_file, output_dir,
     output_file,
 )
+from .outputs import save_npy, write_text
 from .poses import paper_pose, pose_from_xyz_rpy
 from .robot import Transpressor
 from .validation import index_pair, pose_batch
@@ -120,6 +121,15 @@ def pose_options(f):
     return wrapper
 
 
+def _store_path(ctx: click.Context, param: click.Parameter, value: str | None) -> Path | None:
+    """``--store``: an empty value is refused (as a Path it would be the current directory)."""
+    if value is None or ctx.resilient_parsing:
+        return value
+    if not value.strip():
+        raise click.BadParameter("is empty; give the directory for the chunk store", ctx=ctx, param=param)
+    return Path(value)
+
+
 def engine_options(f):
     """``--workers N`` / ``--scheduler ADDR`` and the chunk store; passed on as ``engine``, ``store``."""
 
@@ -134,7 +144,7 @@ def engine_options(f):
         help="Give up on an unreachable --scheduler after this long.",
     )
     @click.option(
-        "--store", type=click.Path(file_okay=False, path_type=Path), default=None,
+        "--store", type=click.Path(file_okay=False), default=None, callback=_store_path,
         help="Directory for finished chunks (default: OUTPUT's name + '.chunks'); a rerun resumes from it. "
         "One run at a time: a second run on a store in use is refused.",
     )
@@ -142,7 +152,7 @@ def engine_options(f):
     @click.option("--keep-chunks", is_flag=True, help="Keep the chunk store after success (default: remove it).")
     @functools.wraps(f)
     def wrapper(workers, scheduler, connect_timeout, store, fresh, keep_chunks, output, **kw):
-        from .chunked import Engine, RunError, StoreBusy, remove_store
+        from .chunked import Engine, RunError, StoreError, remove_store
 
         try:
             engine = Engine(workers=workers, scheduler=scheduler, connect_timeout=connect_timeout)
@@ -162,7 +172,7 @@ def engine_options(f):
         if not keep_chunks:
             try:
                 remove_store(store)
-            except StoreBusy as exc:  # another run took the store over since ours released it: leave it to that run
+            except StoreError as exc:  # another run took it over since ours released it, or it is read-only
                 click.echo(f"warning: {exc}; not removing it", err=True)
 
     return wrapper
@@ -271,8 +281,7 @@ def urdf(robot: Transpressor, output: Path | None) -> None:
     if output is None:
         click.echo(text, nl=False)
     else:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        output.write_text(text)
+        write_text(output, text)
         click.echo(f"wrote {output}", err=True)
 
 
@@ -360,8 +369,7 @@ def view(
         for node in v.nodes:
             click.echo(f"  {node}")
         if html is not None:
-            html.parent.mkdir(parents=True, exist_ok=True)
-            html.write_text(v.page())
+            write_text(html, v.page())
             click.echo(f"offline viewer written to {html}")
         if not no_server:
             _serve_until_interrupted(v.viewer.url(), host)
@@ -656,7 +664,7 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
     ctx.invoke(info, a2=robot.a2, d4=robot.d4, a5=robot.a5, d1=robot.d1)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "transpressor.urdf"
-    path.write_text(robot.urdf())
+    write_text(path, robot.urdf())
     click.echo(f"URDF written to {path}")
     T = paper_pose()
     click.echo("\nThe paper's pose (Eq. 1) with p_Ez = sqrt(5):")
@@ -678,7 +686,7 @@ def demo(robot: Transpressor, out_dir: Path, serve: bool, host: str | None) -> N
             raise click.ClickException(str(exc)) from exc
         v = show_solutions(robot, T, layout="grid", viewer=vis)
         html = out_dir / "viewer.html"
-        html.write_text(v.page())
+        write_text(html, v.page())
         click.echo(f"\noffline 3D viewer of the {len(v.q)} solutions: {html.resolve()} (open it in any browser)")
         if serve:
             _serve_until_interrupted(v.viewer.url(), host)
@@ -763,7 +771,7 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
 @click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file((".npy", ".json")),
-    help="Write the trajectory: .npy ((N, 6) joints) or .json (the plan).",
+    help="Write the trajectory: .npy ((N, 6) joints) or .json (the plan); only for a feasible plan.",
 )
 @click.option(
     "--plot", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file(IMAGE_SUFFIXES),
@@ -775,9 +783,13 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
 )
 def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool, output: Path | None, plot: Path | None,
          html: Path | None) -> None:
-    """A joint trajectory along a tool path, changing solution without a singularity where needed."""
+    """A joint trajectory along a tool path, changing solution without a singularity where needed.
+
+    An infeasible plan is a failure: its reason is the error (exit 1) and neither -o nor --html
+    is written (an existing file is left as it was); --plot is still drawn, titled INFEASIBLE,
+    to show where the plan stops.
+    """
     from .motion import plan as plan_path
-    from .motion.plot import plot_tracking
 
     try:
         # --from given to a few digits: snap to the IKS of the start pose within 1e-3 rad
@@ -785,27 +797,39 @@ def plan(robot: Transpressor, path, track_options: dict, start_q, as_json: bool,
     except (ValueError, RuntimeError) as exc:
         raise click.ClickException(str(exc)) from exc
     click.echo(dumps(P.to_dict()) if as_json else P.summary())
-    if output is not None:
-        output.parent.mkdir(parents=True, exist_ok=True)
-        if output.suffix == ".npy":
-            np.save(output, P.trajectory)
-        else:
-            output.write_text(dumps(P.to_dict(), indent=1))
-        click.echo(f"wrote {output}", err=True)
-    if plot is not None:
-        plot_tracking(P.tracking, plot, plan=P)
-        click.echo(f"wrote {plot}", err=True)
-    if html is not None:
-        if P.feasible:
-            from viz.scene import show_plan
+    _write_plan_outputs(robot, P, output, plot, html)
 
-            html.parent.mkdir(parents=True, exist_ok=True)
-            html.write_text(show_plan(robot, P).page())
-            click.echo(f"offline plan viewer written to {html}", err=True)
-        else:  # a page of a partial plan would look like success
-            click.echo(f"no page written: the plan is infeasible ({P.reason})", err=True)
+
+def _write_plan_outputs(robot: Transpressor, P, output: Path | None, plot: Path | None, html: Path | None) -> None:
+    """``plan``'s files. A partial trajectory or page of an infeasible plan would look like
+    success to whatever reads it next, so only a feasible plan writes them (each atomically);
+    the infeasible one ends in an error naming the files left unwritten."""
+    from .motion.plot import plot_tracking
+
+    if plot is not None:
+        title = None
+        if not P.feasible:
+            s = P.trajectory_s[np.isfinite(P.trajectory_s)] if P.segments else np.array([])
+            covered = f"s in [{s.min():.4g}, {s.max():.4g}]" if s.size else "nothing"
+            title = f"INFEASIBLE plan (covers {covered}): {P.reason}"[:200]
+        plot_tracking(P.tracking, plot, plan=P, title=title)
+        click.echo(f"wrote {plot}", err=True)
     if not P.feasible:
-        raise SystemExit(1)
+        unwritten = [str(f) for f in (output, html) if f is not None]
+        also = f"; not written: {', '.join(unwritten)}" if unwritten else ""
+        reason = P.reason if len(P.reason) <= 400 else P.reason[:400] + "... (the whole reason is in the plan above)"
+        raise click.ClickException(f"the plan is infeasible: {reason}{also}")
+    if output is not None:
+        if output.suffix == ".npy":
+            save_npy(output, P.trajectory)
+        else:
+            write_text(output, dumps(P.to_dict(), indent=1))
+        click.echo(f"wrote {output}", err=True)
+    if html is not None:
+        from viz.scene import show_plan
+
+        write_text(html, show_plan(robot, P).page())
+        click.echo(f"offline plan viewer written to {html}", err=True)
 
 
 if __name__ == "__main__":
