@@ -99,8 +99,8 @@ def test_cli_plan_html_plays_the_plan_in_chromium(tmp_path, readme_plan):
 def test_cli_plan_html_refuses_an_infeasible_plan(tmp_path):
     out = tmp_path / "bad.html"
     r = CliRunner().invoke(main, [*_args((9, 9, 9, 0, 0, 0), (9, 9, 9.1, 0, 0, 0)), "--html", str(out)])
-    assert r.exit_code != 0
-    assert "INFEASIBLE" in r.output and "no page written" in r.output
+    assert r.exit_code == 1
+    assert "INFEASIBLE" in r.output and r.output.strip().splitlines()[-1].endswith(f"; not written: {out}")
     assert not out.exists()
 
 

@@ -119,5 +119,9 @@ def plot_grid(a2_over_d4: np.ndarray, a5_over_d4: np.ndarray, verdicts: dict[str
     axes[0].legend(fontsize=7, loc="upper left")
     fig.suptitle("Table 1 linear path at z = sqrt(a2^2 - d4^2): where it is proven singularity-free", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    from .outputs import savefig
+
+    try:
+        savefig(fig, path)
+    finally:
+        plt.close(fig)

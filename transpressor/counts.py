@@ -129,5 +129,9 @@ def plot_counts(robot: Transpressor, family: str, path, resolution: int = 400) -
     else:
         raise ValueError(f"family must be 'zaxis' or 'vertical', got {family!r}")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    from .outputs import savefig
+
+    try:
+        savefig(fig, path)
+    finally:
+        plt.close(fig)

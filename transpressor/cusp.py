@@ -251,8 +251,12 @@ def plot_paths(robot: Transpressor, rep: dict, path) -> None:
         ax.axis("off")
         ax.text(0.5, 0.5, why, ha="center", va="center", fontsize=10)
         fig.suptitle(title, fontsize=9, wrap=True)
-        fig.savefig(path)
-        plt.close(fig)
+        from .outputs import savefig
+
+        try:
+            savefig(fig, path)
+        finally:
+            plt.close(fig)
         return
     col = {k: c for c, k in enumerate(shown)}
     fig, axes = plt.subplots(3, len(shown), figsize=(3.2 * len(shown) + 0.6, 7), dpi=110, sharex=True, squeeze=False)
@@ -277,5 +281,9 @@ def plot_paths(robot: Transpressor, rep: dict, path) -> None:
         axes[row, 0].set_ylabel(label)
     fig.suptitle(title, fontsize=9, wrap=True)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    from .outputs import savefig
+
+    try:
+        savefig(fig, path)
+    finally:
+        plt.close(fig)

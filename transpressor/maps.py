@@ -200,7 +200,9 @@ class CountMap:
         return {int(a): int(b) for a, b in zip(vals, n)}
 
     def save(self, path: Path) -> None:
-        np.savez_compressed(
+        from .outputs import savez_compressed
+
+        savez_compressed(
             path, count=self.count, infinite=self.infinite, u=self.u, v=self.v,
             spec=json.dumps(self.spec.job()), label=self.spec.label,
         )
@@ -340,5 +342,9 @@ def plot_map(cmap: CountMap, path) -> None:
     title = f"number of IKS, {where}"
     ax.set_title(title + (f"\n{spec.label}" if spec.label else "") + f"; {name}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, bbox_inches="tight")
-    plt.close(fig)
+    from .outputs import savefig
+
+    try:
+        savefig(fig, path, bbox_inches="tight")
+    finally:
+        plt.close(fig)

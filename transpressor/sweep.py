@@ -154,7 +154,9 @@ class SweepResult:
         return self.hist[..., 4] / np.maximum(self.reachable, 1)
 
     def save(self, path: Path) -> None:
-        np.savez_compressed(
+        from .outputs import savez_compressed
+
+        savez_compressed(
             path, a2_over_d4=self.a2_over_d4, a5_over_d4=self.a5_over_d4, hist=self.hist, max_count=self.max_count,
             frac16=self.frac16, right_angle=self.right_angle, certified=self.certified, spec=json.dumps(self.spec.job()),
             hist_bins=np.array(["0", "4", "8", "12", "16", "other", "continuum"]),
@@ -218,5 +220,9 @@ def plot_sweep(res: SweepResult, path) -> None:
     axes[0].set_ylabel("a5 / d4")
     fig.suptitle("designs with d4 = 1 (red star: the paper's a2=3, d4=2, a5=1/2)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    from .outputs import savefig
+
+    try:
+        savefig(fig, path)
+    finally:
+        plt.close(fig)

@@ -80,7 +80,10 @@ def plot_tracking(tracking, output, plan=None, title: str | None = None) -> Path
                  f"certified fraction {tracking.certified_fraction:.3f}")
     fig.tight_layout()
     out = Path(output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
+    from ..outputs import savefig
+
+    try:
+        savefig(fig, out, dpi=110)
+    finally:
+        plt.close(fig)
     return out
