@@ -244,3 +244,39 @@ def test_a_store_from_other_solver_code_is_refused(tmp_path, monkeypatch):
     CALLS.clear()
     out = run_squares(tmp_path / "s")  # the same code again: every chunk is reused
     assert CALLS == [] and list(out["sq"]) == [i * i for i in range(10)]
+
+
+# A second local process tries to join the LocalCluster and run code there (client.run): it has
+# the address, not the run's TLS key. It tries plain tcp, and TLS with credentials of its own.
+INTRUDER = r"""
+import sys
+from distributed import Client
+from distributed.security import Security
+
+host_port = sys.argv[1].split("://", 1)[1]
+for address, security in ((f"tcp://{host_port}", None), (f"tls://{host_port}", Security.temporary())):
+    try:
+        with Client(address, timeout=3, security=security) as c:
+            c.run(lambda: open("/tmp/transpressor-intruder-ran", "w").write("x"))
+        print("JOINED", address)
+    except Exception as exc:
+        print("REFUSED", address, type(exc).__name__)
+"""
+
+
+def test_a_second_process_cannot_join_the_local_cluster(tmp_path):
+    import subprocess
+    import sys
+
+    from transpressor.chunked import _client
+
+    with _client(Engine(workers=1)) as client:
+        address = client.scheduler.address
+        r = subprocess.run([sys.executable, "-c", INTRUDER, address], capture_output=True, text=True, timeout=120)
+        lines = r.stdout.split("\n")
+        assert [ln.split()[0] for ln in lines if ln] == ["REFUSED", "REFUSED"], r.stdout + r.stderr
+        assert address.startswith("tls://127.0.0.1:")
+        assert client.run(os.getpid)  # the cluster still serves its own client
+    # and a job still runs on it
+    out = run_chunks(square, [3, 4], engine=Engine(workers=1), progress=False)
+    assert [list(o["x"]) for o in out] == [[0, 1, 4], [0, 1, 4, 9]]

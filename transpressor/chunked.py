@@ -8,7 +8,8 @@ travels to the workers). The engine is
   IK kernels spread each chunk's poses over numba's threads (all cores, :mod:`.ik.threads`);
 - ``workers=N``: a ``dask.distributed.LocalCluster`` of N worker processes with one thread
   and one numba thread each, every socket of it (scheduler, workers, nannies, dashboard)
-  bound to 127.0.0.1; it pays only for long runs (``benchmarks/scaling.py``);
+  bound to 127.0.0.1, every connection TLS with a throw-away certificate of this run (no other
+  local process can join it or run code in it); it pays only for long runs (``benchmarks/scaling.py``);
 - ``scheduler="tcp://host:port"``: an existing ``dask.distributed`` cluster. Its results are
   unpickled in this process, so that cluster can run any code here: use only clusters you trust.
 
@@ -106,11 +107,27 @@ def _client(engine: Engine) -> Iterator[Any]:
     # a free port so two clusters on one machine do not fight over it.
     # One numba thread per worker process: the processes are the parallelism (in-process runs
     # use numba's threads instead, transpressor.ik.threads), so N workers use N cores, not N^2.
+    # Loopback is not private: any local process (any user) could connect to a plain tcp://
+    # scheduler and run code in the workers and, through client.run, here. So the cluster speaks
+    # TLS with mutual authentication, on a throw-away CA and certificate made for this run
+    # (Security.temporary, kept in memory and handed to the workers it spawns): only holders of
+    # that key, this process and its workers, can connect.
+    security = _local_security()
     with LocalCluster(
-        n_workers=engine.workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+        n_workers=engine.workers, threads_per_worker=1, processes=True, host=LOOPBACK, protocol="tls://", security=security,
         dashboard_address=f"{LOOPBACK}:0", silence_logs=logging.ERROR, env={"NUMBA_NUM_THREADS": "1"},
-    ) as cluster, Client(cluster) as client:
+    ) as cluster, Client(cluster, security=security) as client:
         yield client
+
+
+def _local_security():
+    """TLS credentials for one LocalCluster: a fresh self-signed CA and key, required on every connection."""
+    from distributed.security import Security
+
+    try:
+        return Security.temporary()  # require_encryption=True: no plain-tcp peer is accepted
+    except ImportError as exc:  # Security.temporary needs the cryptography package (a dependency)
+        raise EngineError(f"cannot secure the local cluster: {exc}; install the 'cryptography' package") from None
 
 
 def _run_local(func, todo: list[tuple[int, Any]], on_result: Callable[[int, ChunkResult], None]) -> None:
