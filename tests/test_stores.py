@@ -309,3 +309,20 @@ def test_job_json_names_the_store_format_and_the_job(tmp_path):
     record = {"job": rec["id"], "index": 0, "sha256": payload_digest(squares_of((None, 0, 3)))}
     with np.load(tmp_path / "s" / "chunk_00000.npz") as z:
         assert json.loads(str(z[META])) == record
+
+
+# ----------------------------------------------------------------------------- the --workers guard
+@pytest.mark.parametrize("cmd", [["map", "--resolution", "4"], ["sweep", "--grid", "2", "--poses", "10"]])
+def test_the_workers_guard_counts_a_workers_real_memory(tmp_path, monkeypatch, cmd):
+    """The guard assumed 8.6 MB per worker; an idle worker measured 70 MB and a working one ~300 MB
+    (benchmarks/worker_memory.py: 74 MB idle, 308 MB peak)."""
+    import re
+
+    import transpressor.cli_checks as checks
+
+    monkeypatch.setattr(checks, "memory_limit", lambda: 1e9)
+    r = CliRunner().invoke(main, [*cmd, "--workers", "4", "-o", str(tmp_path / "m.png")])
+    assert r.exit_code == 2, r.output
+    m = re.search(r"and ([\d.]+) GB of memory, over the limits without --yes", r.output)
+    assert m and float(m.group(1)) >= 4 * 0.3, r.output  # 4 workers x ~300 MB each, at least
+    assert not (tmp_path / "m.png").exists()

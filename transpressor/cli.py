@@ -13,6 +13,7 @@ from .cli_checks import (
     FINITE, IK_RATE, IMAGE_SUFFIXES, OneLineError, OneLineGroup, check_size, dumps, load_pose_file, output_dir,
     output_file,
 )
+from .cli_checks import WORKER_RSS_BYTES
 from .outputs import save_npy, write_text
 from .poses import paper_pose, pose_from_xyz_rpy
 from .robot import Transpressor
@@ -461,8 +462,10 @@ def _check_map(robot, at_xyz, rpy, family, extent, resolution, workers, yes, **_
     n_u, n_v = (2 * resolution + 1, resolution) if at_xyz is not None else (resolution, resolution)
     # Per pose: its count and flag, their concatenation, the RGB float image and the plot's
     # copies, and for vertical z_E the closed-form law over all poses (about 200 bytes); plus
-    # one chunk (>= 4096 poses) of solver output (~2.1 kB per pose) per worker.
-    nbytes = 200.0 * n_u * n_v + 2100.0 * max(4096, n_u) * (workers or 1)
+    # one chunk (>= 4096 poses) of solver output (~2.1 kB per pose) in-process, or per --workers
+    # worker its measured resident set (WORKER_RSS_BYTES, with a 4096-pose chunk) and any larger chunk.
+    chunk = 2100.0 * max(4096, n_u)
+    nbytes = 200.0 * n_u * n_v + (workers * (WORKER_RSS_BYTES + chunk - 2100.0 * 4096) if workers else chunk)
     check_size(f"map of {n_u}x{n_v} = {n_u * n_v:,} poses", n_u * n_v / IK_RATE, nbytes, yes, "--resolution")
 
 
@@ -516,10 +519,11 @@ def _check_sweep(grid_n, a2_range, a5_range, poses, workers, yes, **_) -> None:
     if a2_range[1] + 1.0 + a5_range[1] > MAX_REACH:  # d4 = 1
         raise click.BadParameter(f"designs up to a2/d4 = {a2_range[1]:g}, a5/d4 = {a5_range[1]:g} exceed the reach bound {MAX_REACH:g}", param_hint="--a2-range/--a5-range")
     designs = grid_n * grid_n
-    # Per design: poses solves plus one path certification (~0.2 ms). Memory per worker: the
-    # pose sample, its scaled copy and the solver's (poses, 32, 6) output, ~2.3 kB per pose.
+    # Per design: poses solves plus one path certification (~0.2 ms). Memory per chunk: the
+    # pose sample, its scaled copy and the solver's (poses, 32, 6) output, ~2.3 kB per pose;
+    # with --workers, each worker's measured resident set (WORKER_RSS_BYTES) on top.
     seconds = designs * (poses / IK_RATE + 2e-4)
-    nbytes = 2300.0 * poses * (workers or 1) + 100.0 * designs
+    nbytes = 2300.0 * poses * (workers or 1) + (workers or 0) * WORKER_RSS_BYTES + 100.0 * designs
     check_size(f"sweep of {designs:,} designs x {poses:,} poses = {designs * poses:,} IK solves", seconds, nbytes, yes, "--grid or --poses")
 
 

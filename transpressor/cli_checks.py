@@ -42,6 +42,10 @@ IK_RATE = 30_000.0
 MAX_SECONDS = 1800.0
 MAX_MEMORY_BYTES = 4e9
 MAX_MEMORY_FRACTION = 0.5
+# Resident memory of one --workers LocalCluster worker process. benchmarks/worker_memory.py
+# (2 workers, map 200x200 in chunks of ~4,096 poses) measured 74 MB idle and a 308 MB peak
+# while solving (the solver, its kernels and one chunk's output); the guard counts the peak, rounded up.
+WORKER_RSS_BYTES = 3.2e8
 
 
 class OneLineError(click.ClickException):
