@@ -326,3 +326,15 @@ def test_the_workers_guard_counts_a_workers_real_memory(tmp_path, monkeypatch, c
     m = re.search(r"and ([\d.]+) GB of memory, over the limits without --yes", r.output)
     assert m and float(m.group(1)) >= 4 * 0.3, r.output  # 4 workers x ~300 MB each, at least
     assert not (tmp_path / "m.png").exists()
+
+
+def test_a_store_of_an_older_version_is_named_and_left_alone(tmp_path):
+    d = tmp_path / "m.chunks"
+    d.mkdir()
+    (d / "job.json").write_text(json.dumps({"code": "transpressor 0.1 (kernels 0123)", "what": "map"}))
+    np.savez(d / "chunk_00000.npz", count=np.zeros(3))
+    before = {p.name: p.read_bytes() for p in d.iterdir()}
+    for attempt in (lambda: run_squares(d), lambda: remove_store(d)):
+        with pytest.raises(StoreError, match=rf"^{d} looks like a chunk store of an older transpressor .* delete it by hand"):
+            attempt()
+    assert {p.name: p.read_bytes() for p in d.iterdir()} == before

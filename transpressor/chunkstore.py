@@ -329,6 +329,9 @@ def _store_job(path: Path) -> dict | None:
         ok, why = False, str(exc)
     else:
         why = "no chunk-store record in it"
+        if not ok and isinstance(rec, dict) and str(rec.get("code", "")).startswith("transpressor "):
+            raise StoreError(f"{path} looks like a chunk store of an older transpressor (its {spec.name} has no store record); "
+                             f"nothing in it is used or removed: delete it by hand to start over")
     if not ok:
         raise StoreError(
             f"{spec} was not written by a transpressor chunk store ({why}): {path} is not a store, so nothing in it "
