@@ -130,7 +130,9 @@ def warm(progress: Callable[[str], None] | None = None, force: bool = False) -> 
     kernels = cached_kernels()
     seconds = time.perf_counter() - t0
     os.makedirs(_jit.CACHE_DIR, exist_ok=True)
-    (Path(_jit.CACHE_DIR) / MARKER).write_text(json.dumps({"stamp": _stamp(), "seconds": round(seconds, 1)}))
+    from .outputs import write_text  # atomic: two warm runs at once, or a full disk, never leave half a marker
+
+    write_text(Path(_jit.CACHE_DIR) / MARKER, json.dumps({"stamp": _stamp(), "seconds": round(seconds, 1)}))
     return {
         "skipped": False,
         "seconds": seconds,
