@@ -338,3 +338,22 @@ def test_a_store_of_an_older_version_is_named_and_left_alone(tmp_path):
         with pytest.raises(StoreError, match=rf"^{d} looks like a chunk store of an older transpressor .* delete it by hand"):
             attempt()
     assert {p.name: p.read_bytes() for p in d.iterdir()} == before
+
+
+@pytest.mark.parametrize("name", [".lock", "job.json"])
+def test_a_fifo_or_link_among_the_store_files_neither_blocks_nor_is_followed(tmp_path, name):
+    store = tmp_path / "s"
+    store.mkdir()
+    os.mkfifo(store / name)
+    finished, out = _in_thread(lambda: run_squares(store))
+    if not finished:
+        os.close(os.open(store / name, os.O_WRONLY | os.O_NONBLOCK))
+    assert finished, f"blocked on a FIFO named {name}"
+    assert isinstance(out, StoreError) and f"{store / name}" in str(out) and "FIFO" in str(out), out
+    (store / name).unlink()
+    target = tmp_path / "target"
+    target.write_text("precious")
+    (store / name).symlink_to(target)
+    with pytest.raises(StoreError, match="symbolic link"):
+        run_squares(store)
+    assert target.read_text() == "precious"
