@@ -182,3 +182,54 @@ def test_a_bad_from_leaves_the_old_trajectory(tmp_path):
     last = r.output.strip().splitlines()[-1]
     assert last.startswith("Error: the plan is infeasible: start is not an IKS of the start pose") and last.endswith(f"; not written: {npy}")
     np.testing.assert_array_equal(np.load(npy), np.full((3, 6), 7.0))
+
+
+def test_two_maps_saved_at_once_to_one_file_leave_one_whole_file(tmp_path, monkeypatch):
+    """Two jobs writing the same -o both exited 0 with interleaved bytes. Here two maps save their
+    .npz to one path at the same time, their writes forced to alternate (lock step)."""
+    import io
+
+    from transpressor import Transpressor
+    from transpressor.maps import CountMap, count_map, workspace_spec
+
+    maps = [count_map(workspace_spec(Transpressor(), np.eye(3), "xz", off, 4, None, "t"), progress=False) for off in (0.0, 0.5)]
+    assert not np.array_equal(maps[0].count, maps[1].count) or maps[0].spec != maps[1].spec
+    real = np.savez_compressed
+    parts = 20
+    turn = threading.Barrier(2, timeout=30)
+
+    def savez_compressed(file, **arrays):  # the real bytes, written in `parts` writes, in turn with the other writer
+        buf = io.BytesIO()
+        real(buf, **arrays)
+        data = buf.getvalue()
+        cuts = np.linspace(0, len(data), parts + 1).astype(int)
+        fh = file if hasattr(file, "write") else open(file, "wb")
+        try:
+            for a, b in zip(cuts[:-1], cuts[1:]):
+                fh.write(data[a:b])
+                fh.flush()
+                turn.wait()
+        finally:
+            if fh is not file:
+                fh.close()
+
+    monkeypatch.setattr(np, "savez_compressed", savez_compressed)
+    f = tmp_path / "m.npz"
+    errors = []
+
+    def save(m):
+        try:
+            m.save(f)
+        except BaseException as exc:  # noqa: BLE001  (checked below)
+            errors.append(exc)
+
+    threads = [threading.Thread(target=save, args=(m,)) for m in maps]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    monkeypatch.undo()
+    assert errors == []
+    loaded = CountMap.load(f)  # one whole, readable file ...
+    assert any(np.array_equal(loaded.count, m.count) and loaded.spec == m.spec for m in maps)  # ... of one of the two maps
+    assert _leftovers(tmp_path) == []
