@@ -135,6 +135,17 @@ def test_cli_map_on_a_full_disk_keeps_the_old_data(tmp_path, monkeypatch):
     assert _leftovers(tmp_path) == []
 
 
+def test_a_map_and_its_data_are_replaced_together_or_not_at_all(tmp_path, monkeypatch):
+    out = tmp_path / "m.png"
+    assert CliRunner().invoke(main, ["map", "--resolution", "6", "-o", str(out)]).exit_code == 0
+    good = {p.name: p.read_bytes() for p in (tmp_path / "m.png", tmp_path / "m.npz")}
+    _failing_savefig(monkeypatch)
+    r = CliRunner().invoke(main, ["map", "--resolution", "8", "-o", str(out)])  # other data, then the plot fails
+    assert r.exit_code == 1 and r.output.strip().splitlines()[-1] == f"Error: No space left on device: {out}"
+    assert {p.name: p.read_bytes() for p in (tmp_path / "m.png", tmp_path / "m.npz")} == good
+    assert _leftovers(tmp_path) == []
+
+
 def test_cli_urdf_output_is_atomic(tmp_path, monkeypatch):
     out = tmp_path / "r.urdf"
     assert CliRunner().invoke(main, ["urdf", "-o", str(out)]).exit_code == 0

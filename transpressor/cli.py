@@ -14,7 +14,7 @@ from .cli_checks import (
     output_file,
 )
 from .cli_checks import WORKER_RSS_BYTES
-from .outputs import save_npy, write_text
+from .outputs import save_npy, staged, write_text
 from .poses import paper_pose, pose_from_xyz_rpy
 from .robot import Transpressor
 from .validation import index_pair, pose_batch
@@ -502,8 +502,9 @@ def count_map_cmd(robot: Transpressor, plane, offset, rpy, family, at_xyz, resol
         spec = workspace_spec(robot, R, plane, offset, resolution, tuple(extent) if extent else None, label)
     cmap = count_map(spec, engine=engine, store=store)
     npz = output.with_suffix(".npz")
-    cmap.save(npz)
-    plot_map(cmap, output)
+    with staged(npz, output) as (tmp_npz, tmp_plot):  # both files, or neither, replaced
+        cmap.save(tmp_npz)
+        plot_map(cmap, tmp_plot)
     hist = cmap.histogram()
     click.echo(f"{cmap.count.size} poses: " + ", ".join(f"{k} IKS: {v}" for k, v in hist.items())
                + (f"; continua: {int(cmap.infinite.sum())}" if cmap.infinite.any() else ""))
@@ -547,8 +548,9 @@ def sweep(grid_n, a2_range, a5_range, poses, seed, output: Path, engine, store) 
     spec = SweepSpec((a2_range[0], a2_range[1], grid_n), (a5_range[0], a5_range[1], grid_n), poses, seed)
     res = design_sweep(spec, engine=engine, store=store)
     npz = output.with_suffix(".npz")
-    res.save(npz)
-    plot_sweep(res, output)
+    with staged(npz, output) as (tmp_npz, tmp_plot):  # both files, or neither, replaced
+        res.save(tmp_npz)
+        plot_sweep(res, tmp_plot)
     mx = res.max_count
     click.echo(
         f"{mx.size} designs x {poses} poses: largest count 16 in {np.mean(mx == 16):.1%} of designs, "

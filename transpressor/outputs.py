@@ -22,7 +22,7 @@ import tempfile
 from pathlib import Path
 from typing import IO, Callable, Iterator
 
-__all__ = ["atomic_file", "write_with", "write_bytes", "write_text", "savefig", "save_npy", "savez_compressed"]
+__all__ = ["atomic_file", "staged", "write_with", "write_bytes", "write_text", "savefig", "save_npy", "savez_compressed"]
 
 
 def _mode_for(path: Path) -> int:
@@ -62,6 +62,39 @@ def atomic_file(path: str | os.PathLike, mode: str = "wb") -> Iterator[IO]:
         raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
     finally:
         if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+
+
+@contextlib.contextmanager
+def staged(*paths: str | os.PathLike) -> Iterator[list[Path]]:
+    """Temporary paths for files that belong together (a plot and its data), renamed onto
+    ``paths`` only when the block ends cleanly: then all are replaced, else none.
+
+    Each temporary keeps its target's suffix (writers choose their format by it); errors name
+    the target, not the temporary.
+    """
+    targets = [Path(p) for p in paths]
+    temps: list[Path] = []
+    try:
+        for t in targets:
+            t.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=t.parent, prefix=f".{t.name}.", suffix=f".tmp{t.suffix}")
+            os.close(fd)
+            temps.append(Path(tmp))
+        try:
+            yield temps
+        except OSError as exc:
+            name = {str(tmp): str(t) for tmp, t in zip(temps, targets)}.get(str(exc.filename), exc.filename)
+            raise OSError(exc.errno, exc.strerror or str(exc), name) from exc
+        for tmp, t in zip(temps, targets):
+            try:
+                os.chmod(tmp, _mode_for(t))
+                os.replace(tmp, t)
+            except OSError as exc:
+                raise OSError(exc.errno, exc.strerror or str(exc), str(t)) from exc
+    finally:
+        for tmp in temps:
             with contextlib.suppress(OSError):
                 os.unlink(tmp)
 
