@@ -360,3 +360,17 @@ def test_bad_counts(kw):
 def test_robot_must_be_a_transpressor():
     with pytest.raises(ValueError, match="robot"):
         certify_path("robot", np.zeros((2, 6)))
+
+
+# ------------------------------------------------------------------ the default budget grows with the path
+def test_a_long_easy_path_is_certified_with_the_default_budget():
+    """1600 waypoints: 1599 segments of 64 initial intervals already exceed the old fixed 100 000."""
+    q0 = np.array([0.1, 0.5, 0.3, 0.2, 0.4, 0.0])
+    W = q0 + np.linspace(0, 1, 1600)[:, None] * np.array([0.3, 0.05, 0.05, 0.05, 0.05, 0.3])
+    old = certify_path(R, W, max_evaluations=100_000)  # the old default
+    assert old.status == "undecided" and "budget (100000)" in old.reason
+    cert = certify_path(R, W)
+    assert cert.certified and cert.evaluations > 100_000
+    for x in np.linspace(0, 1, 41):  # arb: the sign holds on the path (a check, the proof is the certificate's)
+        k = min(int(x * 1599), 1598)
+        assert arb_sign(arb_det(R, W[k], W[k + 1], x * 1599 - k)) == cert.sign

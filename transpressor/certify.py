@@ -79,7 +79,8 @@ MIN_WIDTH = 2.0**-46  # an interval of lambda this short that still fails is whe
 ZERO_TOL = 2.0**-40  # a proven sign change is localised to this width of lambda
 BATCH = 256  # intervals evaluated per step: the leftmost pending ones
 MAX_INITIAL = 4096  # larger starting grids are clamped: a finer start proves nothing more
-DEFAULT_BUDGET = 100_000  # evaluations per path (a few tenths of a second at most)
+DEFAULT_BUDGET = 100_000  # evaluations of a path, plus SEGMENT_BUDGET + initial per segment (default_budget)
+SEGMENT_BUDGET = 192  # default evaluations per segment beyond its initial grid: a longer path gets more work
 _TWO_PI_SHIFT = 1400  # fixed-point bits of the 2 pi used for the exact reduction
 
 
@@ -373,6 +374,17 @@ JOINT_MAP_REFUSAL = (
 )
 
 
+def default_budget(segments: int, initial: int = 64) -> int:
+    """The default ``max_evaluations`` of :func:`certify_path` for a path of ``segments`` segments.
+
+    ``DEFAULT_BUDGET + segments * (initial + SEGMENT_BUDGET)``: every segment costs its
+    ``initial`` grid at least, and gets ``SEGMENT_BUDGET`` more for refinement, so a path of many
+    easy segments is not cut off by a fixed total (100 032 evaluations for 1563 waypoints at
+    the old fixed 100 000), while the work stays proportional to the path's length in segments.
+    """
+    return DEFAULT_BUDGET + int(segments) * (min(int(initial), MAX_INITIAL) + SEGMENT_BUDGET)
+
+
 def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, int, int]:
     if not isinstance(robot, Transpressor):
         raise ValueError(f"robot must be a Transpressor, got {type(robot).__name__}")
@@ -385,6 +397,10 @@ def _validate(robot, waypoints, initial, max_evaluations) -> tuple[np.ndarray, i
         steps = np.diff(W, axis=0)
     if not np.all(np.isfinite(steps)):
         raise ValueError("waypoints: a segment's joint difference overflows (|q_{k+1} - q_k| > 1.8e308)")
+    if max_evaluations is None:
+        if isinstance(initial, bool) or not isinstance(initial, numbers.Integral) or initial < 1:
+            raise ValueError(f"initial must be an integer >= 1, got {initial!r}")
+        max_evaluations = default_budget(len(W) - 1, initial)
     for name, v in (("initial", initial), ("max_evaluations", max_evaluations)):
         if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
@@ -496,7 +512,7 @@ class _Search:
 
 
 def certify_path(
-    robot: Transpressor, waypoints, initial: int = 64, max_evaluations: int = DEFAULT_BUDGET
+    robot: Transpressor, waypoints, initial: int = 64, max_evaluations: int | None = None
 ) -> PathCertificate:
     """Prove that ``det J`` has no zero on the piecewise-linear path through ``waypoints``, or prove one.
 
@@ -512,9 +528,11 @@ def certify_path(
         certificate's ``sign`` is that of ``det J`` in the robot's joint values.
     initial : int
         Starting subintervals per segment (``>= 1``; values above 4096 are clamped).
-    max_evaluations : int
+    max_evaluations : int, optional
         Work budget: evaluations of ``det J`` over the whole path; pending intervals are
-        bounded by it too. When it runs out the result is ``"undecided"``.
+        bounded by it too. When it runs out the result is ``"undecided"``. Default
+        :func:`default_budget`: ``100 000 + (m - 1) (initial + 192)``, growing with the number
+        of segments (a path of many waypoints gets the work its length needs).
 
     Returns
     -------
