@@ -66,6 +66,9 @@ from flint import arb, ctx
 
 from ._jit import njit
 from .determinant import bracket
+# round(2 pi 2^1400), |_TWO_PI / 2^1400 - 2 pi| <= 2^-1401 (checked against an arb ball in the tests):
+# defined in limits (its exact lifts use it too; limits cannot import this module, which imports the robot)
+from .limits import _TWO_PI, _TWO_PI_SHIFT, _fixed
 from .robot import Transpressor
 from .validation import joint_batch
 
@@ -81,7 +84,6 @@ BATCH = 256  # intervals evaluated per step: the leftmost pending ones
 MAX_INITIAL = 4096  # larger starting grids are clamped: a finer start proves nothing more
 DEFAULT_BUDGET = 100_000  # evaluations of a path, plus SEGMENT_BUDGET + initial per segment (default_budget)
 SEGMENT_BUDGET = 192  # default evaluations per segment beyond its initial grid: a longer path gets more work
-_TWO_PI_SHIFT = 1400  # fixed-point bits of the 2 pi used for the exact reduction
 
 
 def _monomials(robot: Transpressor):
@@ -260,16 +262,6 @@ class PathCertificate:
     sign: int = 0
 
 
-# round(2 pi 2^1400): |_TWO_PI / 2^1400 - 2 pi| <= 2^-1401 (checked against an arb ball in the tests)
-_TWO_PI = int(
-    "6487ed5110b4611a62633145c06e0e68948127044533e63a0105df531d89cd9128a5043cc71a026ef7ca8cd9"
-    "e69d218d98158536f92f8a1ba7f09ab6b6a8e122f242dabb312f3f637a262174d31bf6b585ffae5b7a035bf6"
-    "f71c35fdad44cfd2d74f9208be258ff324943328f6722d9ee1003e5c50b1df82cc6d241b0e2ae9cd348b1fd4"
-    "7e9267afc1b2ae91ee51d6cb0e3179ab1042a95dcf6a9483b84b4b36b3861aa7255e4c0278ba3604650c10c",
-    16,
-)
-
-
 def _reduce(x: float, y: float = 0.0) -> tuple[float, float]:
     """``(r_hat, delta)``: ``|x + y - 2 pi n - r_hat| <= delta`` for some integer ``n``, ``|r_hat| <= ~pi``.
 
@@ -281,10 +273,7 @@ def _reduce(x: float, y: float = 0.0) -> tuple[float, float]:
     if y == 0.0 and abs(x) <= 4.0:  # n = 0: nothing to reduce, exact
         return x, 0.0
     P = _TWO_PI
-    X = 0
-    for v in (x, y):
-        num, den = v.as_integer_ratio()  # den is a power of 2 <= 2^1074
-        X += num << (_TWO_PI_SHIFT - (den.bit_length() - 1))  # v 2^K, exact
+    X = _fixed(x) + _fixed(y)  # (x + y) 2^K, exact
     n = (2 * X + P) // (2 * P)  # nearest integer to (x + y) / (2 pi)
     r_hat = (X - n * P) / (1 << _TWO_PI_SHIFT)  # int / int: correctly rounded
     return r_hat, (U * abs(r_hat) + TINY + 2.0**-378) * UP
