@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .limits import LIFT_TOL, lift_value, nearest_turns
 from .robot import Transpressor
 
 TWO_PI = 2.0 * np.pi
@@ -225,7 +226,8 @@ class FibreCurve:
     """Dense samples ``q`` (``(n, 6)``) of a fibre-coordinate curve at parameters ``t``.
 
     ``corners``: indices of the samples at the base route's corners (the curve is smooth
-    between them). ``q[0]`` is ``q_from``, ``q[-1]`` a ``2 pi`` lift of ``q_to``, exactly.
+    between them). ``q[0]`` is ``q_from``; ``q[-1]`` is, per joint, the float nearest the real lift
+    ``q_to + 2 pi k`` (within :data:`~transpressor.limits.LIFT_TOL`; ``q_to`` itself where ``k = 0``).
     """
 
     t: np.ndarray
@@ -274,8 +276,11 @@ def fibre_curve(robot: Transpressor, q0, q1, route: BaseRoute, sign_b: int, n: i
     q[:, 2:5] = base
     q[:, 5] = q0[5] + t * wrap(q1[5] - q0[5])
     q[0] = q0
-    lift = q1 + TWO_PI * np.round((q[-1] - q1) / TWO_PI)
-    if np.abs(q[-1] - lift).max() >= 1e-9:  # rounding of huge lifts: find_path builds at wrapped ends
+    # The end: per joint the float nearest the real lift q1 + 2 pi k (q1 itself where k = 0), not
+    # q1 + fl(2 pi) k, which misses the lift by k ulps of 2 pi (0.04 rad at 1e15 rad).
+    vals = [lift_value(x, 0 if x == e else nearest_turns(x, e)) for x, e in zip(q1.tolist(), q[-1].tolist())]
+    lift = np.array([v for v, _ in vals])
+    if max(e for _, e in vals) > LIFT_TOL or np.abs(q[-1] - lift).max() >= 1e-9:  # huge lifts: find_path builds at wrapped ends
         return None
-    q[-1] = lift  # exactly
+    q[-1] = lift
     return FibreCurve(t, q, np.searchsorted(t, kinks), route, float(np.hypot(X, Y).min()))

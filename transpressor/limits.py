@@ -65,7 +65,8 @@ def find_path_within_limits(robot, q0, q1):
     The path finder works on DH angles, so with a URDF's joint map the search runs on
     ``theta = joint_sign * q + joint_offset`` (an affine change of coordinates maps piecewise-linear
     paths to piecewise-linear paths, and ``det J`` only changes by ``prod(joint_sign)``) and the
-    waypoints are mapped back, on the lift of ``q0``. The mapping back rounds, so the returned
+    waypoints are mapped back, on the lift of ``q0``, the last one replaced by the float nearest
+    the real ``2 pi`` lift of ``q1`` (``end_turns``, as in ``find_path``). The mapping back rounds, so the returned
     waypoints are certified again as they are (:func:`~transpressor.certify.certify_path` takes the
     joint map exactly); the result's certificate is that one. Returns ``(result, waypoints,
     inside)``: the path finder's result, the waypoints in the robot's joint values (``None`` if
@@ -73,7 +74,7 @@ def find_path_within_limits(robot, q0, q1):
     :func:`path_within_limits`).
     """
     from .certify import certify_path  # here: certify imports robot, which imports this module
-    from .paths import find_path
+    from .paths import _snap_end, end_turns, find_path
     from .robot import Transpressor
 
     q0 = as_joint_batch(q0, "q0")[0][0]
@@ -88,12 +89,17 @@ def find_path_within_limits(robot, q0, q1):
     W = (np.asarray(result.certificate.waypoints, dtype=float) - offset) * sign
     W += q0 - W[0]  # a whole number of turns per joint (up to rounding): det J is 2 pi periodic
     W[0] = q0
+    q1 = as_joint_batch(q1, "q1")[0][0]
+    W = _snap_end(W, q1)  # the end: the float nearest the real lift of q1 (q1 itself where it is within pi)
+    if W is None:
+        why = f"the path found in DH angles ends, in joint values, at a 2 pi lift of q1 that float64 cannot hold within {LIFT_TOL:g} rad"
+        return replace(result, status="not_found", reason=why, certificate=None, end_turns=None), None, False
     cert = certify_path(robot, W)
     if not cert.certified:  # rounding moved a waypoint onto a singularity: not expected, never hidden
         why = f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}"
         return replace(result, status="not_found", reason=why, certificate=cert), None, False
     inside = path_within_limits(W, robot.joint_limits)
-    return replace(result, certificate=cert, within_limits=inside), W, inside
+    return replace(result, certificate=cert, within_limits=inside, end_turns=end_turns(q1, W[-1])[0]), W, inside
 
 
 # ----------------------------------------------------------------- exact 2 pi arithmetic

@@ -9,13 +9,14 @@ this module searches for paths that it certifies.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .fibration import FibreCurve, fibre_curve, straight_route, via_c4_routes
 from .certify import JOINT_MAP_REFUSAL, MIN_WIDTH, PathCertificate, _det_along, _monomials, certify_path, lipschitz_bound  # noqa: F401
-from .limits import as_limits, path_within_limits
+from .limits import EXACT_LIFT, LIFT_TOL, _TWO_PI, _TWO_PI_SHIFT, _fixed, as_limits, lift_value, nearest_turns, path_within_limits
 from .robot import Transpressor
 from .singularity import aspect_class, det_scale
 from .validation import joint_vector
@@ -34,6 +35,9 @@ class PathResult:
     route through ``c4^2 = 1``); ``None`` otherwise. ``within_limits``: for a certified path
     found with joint limits, whether the whole path stays inside them (exact, piecewise linear:
     :func:`transpressor.limits.path_within_limits`); ``None`` when no limits were given.
+    ``end_turns``: for a certified path, the integers ``k`` with ``end = q_to + 2 pi k`` per
+    joint to within :data:`~transpressor.limits.LIFT_TOL` (proven, exact arithmetic; Python
+    ints, exact for any lift); ``None`` otherwise.
     """
 
     status: str
@@ -41,6 +45,7 @@ class PathResult:
     certificate: PathCertificate | None = None
     method: str | None = None
     within_limits: bool | None = None
+    end_turns: tuple[int, ...] | None = None
 
     @property
     def waypoints(self) -> np.ndarray | None:
@@ -56,20 +61,69 @@ def sample_polyline(waypoints: np.ndarray, n: int) -> np.ndarray:
     return W[seg] + lam[:, None] * (W[seg + 1] - W[seg])
 
 
+def _turns_to(q_to: np.ndarray, near: np.ndarray) -> list[int]:
+    """Per joint, the integer ``k`` that puts ``q_to + 2 pi k`` nearest ``near`` (exact arithmetic)."""
+    return [0 if a == b else nearest_turns(float(a), float(b)) for a, b in zip(q_to, near)]
+
+
+def _lift(q_to: np.ndarray, turns) -> tuple[np.ndarray, float]:
+    """``(v, err)``: per joint the float nearest ``q_to + 2 pi turns`` and the largest error bound."""
+    vals = [lift_value(float(x), k) for x, k in zip(q_to, turns)]
+    return np.array([v for v, _ in vals]), max(e for _, e in vals)
+
+
 def shortest_lift(q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
-    """``q_to + 2 pi k`` with each joint moving by at most ``pi`` from ``q_from``."""
-    d = np.mod(np.asarray(q_to) - q_from + np.pi, 2 * np.pi) - np.pi
-    return q_from + d
+    """``q_to + 2 pi k`` with each joint moving by at most ``pi`` from ``q_from``: per joint the float
+    nearest the real lift (:func:`transpressor.limits.lift_value`; ``q_to`` itself where ``k = 0``)."""
+    q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+    return _lift(q_to, _turns_to(q_to, q_from))[0]
 
 
 def joint_lifts(q_from, q_to):
-    """The shortest lift first, then each joint taken the other way round."""
-    base = shortest_lift(q_from, q_to)
-    yield base
+    """The shortest lift first, then each joint taken the other way round (floats nearest the real lifts)."""
+    q_from, q_to = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+    for turns in _lift_turns(q_from, q_to):
+        yield _lift(q_to, turns)[0]
+
+
+def _lift_turns(q_from: np.ndarray, q_to: np.ndarray) -> list[list[int]]:
+    """The turns of :func:`joint_lifts`: the shortest, then one joint the other way round."""
+    base = _turns_to(q_to, q_from)
+    out = [base]
     for i in range(6):
-        alt = base.copy()
-        alt[i] += -2 * np.pi if base[i] > q_from[i] else 2 * np.pi
-        yield alt
+        alt = list(base)
+        v, _ = lift_value(float(q_to[i]), base[i])
+        alt[i] += -1 if v > q_from[i] else 1
+        out.append(alt)
+    return out
+
+
+def end_turns(q_to, end) -> tuple[tuple[int, ...], float]:
+    """``(k, err)``: the integers ``k`` and a proven bound ``err >= max_j |end_j - q_to_j - 2 pi k_j|``.
+
+    Exact integer arithmetic on the floats (``2 pi`` to 1400 fractional bits, which adds at most
+    ``|k| 2^-1401``), rounded up: the check that a path ends at a ``2 pi`` lift of ``q_to``.
+    """
+    q_to, end = np.asarray(q_to, dtype=float), np.asarray(end, dtype=float)
+    turns = tuple(_turns_to(q_to, end))
+    worst = 0.0
+    for x, e, k in zip(q_to.tolist(), end.tolist(), turns):
+        D = abs(_fixed(e) - _fixed(x) - k * _TWO_PI)  # |end - q_to - k P| 2^1400, exact
+        bound = D / (1 << _TWO_PI_SHIFT)  # correctly rounded: within a factor 1 + u
+        tail = math.ldexp(float(abs(k)), -1401) + 2.0**-1074
+        worst = max(worst, math.nextafter(bound * (1 + 2.0**-52) + tail, math.inf))
+    return turns, worst
+
+
+def _snap_end(W: np.ndarray, q_to: np.ndarray) -> np.ndarray | None:
+    """``W`` with its last waypoint replaced by the float lift of ``q_to`` nearest it, or ``None`` when
+    that lift is not representable within :data:`~transpressor.limits.LIFT_TOL` (huge joint values)."""
+    end, err = _lift(q_to, _turns_to(q_to, W[-1]))
+    if err > LIFT_TOL:
+        return None
+    W = np.array(W, dtype=float)
+    W[-1] = end
+    return W
 
 
 MAX_SEGMENTS = 2048  # a polyline of a fibre curve needing more is given up (the next route is tried)
@@ -133,19 +187,40 @@ BIG_LIFT = 64 * np.pi  # beyond this |q_from| the constructions run at the wrapp
 
 def _from_wrapped_start(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
     """:func:`find_path` for a start with huge lifts: built from ``wrap(q0)`` (det J is 2 pi-periodic),
-    shifted back by the same whole turns, and certified again as it is returned (rounding at
-    ``|q| ~ 1e15`` can defeat that certificate: then ``"not_found"``, saying so)."""
+    shifted back by the same whole turns, its end replaced by the float lift of ``q1`` nearest it,
+    and certified again as it is returned (rounding at ``|q| ~ 1e15`` can defeat that
+    certificate: then ``"not_found"``, saying so)."""
     shift = q0 - wrap_angle(q0)
     box = None if limits is None else as_limits(limits) - shift[:, None]
-    inner = find_path(robot, q0 - shift, wrap_angle(q1), limits=box)
+    inner = _find_path(robot, q0 - shift, wrap_angle(q1), box)
     if inner.status != "certified":
         return inner
     W = np.asarray(inner.certificate.waypoints) + shift
     W[0] = q0
+    W = _snap_end(W, q1)
+    if W is None:
+        return PathResult("not_found", f"the path built at the wrapped start ends at a 2 pi lift of q_to that float64 cannot hold "
+                                       f"within {LIFT_TOL:g} rad at |q| ~ {np.max(np.abs(q0)):.1e}")
     cert = certify_path(robot, W)
     if not cert.certified:
         return PathResult("not_found", f"a path built at the wrapped start lost its certificate to rounding at |q| ~ {np.max(np.abs(q0)):.1e}")
     return dataclasses.replace(inner, certificate=cert, reason=inner.reason + " (built at the wrapped start, shifted back by whole turns)")
+
+
+def _representable_target(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """The lift of ``q1`` nearest ``q0`` per joint, as floats within ``LIFT_TOL``; ``ValueError`` if float64 cannot hold it."""
+    turns = _turns_to(q1, q0)
+    out = np.empty(6)
+    for j, (x, k) in enumerate(zip(q1.tolist(), turns)):
+        v, err = lift_value(x, k)
+        if err > LIFT_TOL:
+            raise ValueError(
+                f"q_to[{j}]: its 2 pi lift nearest q_from[{j}] = {q0[j]:.17g} is not representable in float64 within "
+                f"{LIFT_TOL:g} rad (floats are {math.ulp(v):.3g} apart there, exact lifts need |q| < {EXACT_LIFT:g}): "
+                f"give q_to[{j}] as the lift you mean (within pi of q_from[{j}]), or start from q_from wrapped to (-pi, pi]"
+            )
+        out[j] = v
+    return out
 
 
 def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
@@ -170,20 +245,48 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     Returns
     -------
     PathResult
-        With the certificate (its ``waypoints`` start at ``q_from`` and end at a ``2 pi``
-        lift of ``q_to``) and the ``method`` used.
+        With the certificate (its ``waypoints`` start at ``q_from`` exactly and end at a
+        ``2 pi`` lift of ``q_to``: ``end = q_to + 2 pi end_turns`` per joint to within
+        :data:`~transpressor.limits.LIFT_TOL` (``1e-12`` rad), proven by exact arithmetic, and
+        ``q_to`` itself, bit for bit, on a joint with ``end_turns = 0``) and the ``method`` used.
+        The certificate is that of the returned waypoints.
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, a robot with a URDF joint map, or joint values so large that the lift
+        of ``q_to`` nearest ``q_from`` cannot be held by a float within ``LIFT_TOL`` (a lift
+        other than ``q_to`` itself needs ``|q| < 16384`` rad): the message names the joint.
     """
-    result = _find_path(robot, q_from, q_to, limits)
-    if limits is None or result.status != "certified":
+    q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
+    if robot.joint_offset is not None or robot.joint_sign is not None:
+        raise ValueError(JOINT_MAP_REFUSAL)
+    near = _representable_target(q0, q1)  # equal to q1 where it is already within pi of q0
+    result = _find_path(robot, q0, near, limits)
+    if result.status != "certified":
+        return result
+    W = np.asarray(result.certificate.waypoints)
+    S = _snap_end(W, q1)  # constructions end at lifts of `near`: one rounding from q1's own lift
+    if S is None:
+        return PathResult("not_found", f"the certified path ends at a 2 pi lift of q_to that float64 cannot hold within {LIFT_TOL:g} rad")
+    if not np.array_equal(S[-1], W[-1]):
+        cert = certify_path(robot, S)
+        if not cert.certified:
+            return PathResult("not_found", f"the path's end, moved by {np.abs(S[-1] - W[-1]).max():.2g} rad onto the exact lift of q_to, "
+                                           f"lost its certificate: {cert.reason}")
+        result = dataclasses.replace(result, certificate=cert)
+    turns, err = end_turns(q1, result.certificate.waypoints[-1])
+    if err > LIFT_TOL or not np.array_equal(result.certificate.waypoints[0], q0):  # an internal invariant, never a user error
+        raise RuntimeError(f"internal error: find_path's end is {err:.3g} rad from a lift of q_to, or its start moved")
+    result = dataclasses.replace(result, end_turns=turns)
+    if limits is None:
         return result
     return dataclasses.replace(result, within_limits=path_within_limits(result.certificate.waypoints, as_limits(limits)))
 
 
-def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
-    """:func:`find_path` without the final limits check."""
-    q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
-    if robot.joint_offset is not None or robot.joint_sign is not None:
-        raise ValueError(JOINT_MAP_REFUSAL)
+def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
+    """:func:`find_path` on validated ends, each construction ending at the float lift of ``q1``
+    nearest it (:func:`_snap_end`), without the final end and limits checks."""
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
         c3, b = robot.det_factors(np.stack([q0, q1]))
@@ -207,8 +310,9 @@ def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
         outside = outside or result
         return False
 
-    for k, lift in enumerate(joint_lifts(q0, q1)):
-        if not _worth_certifying(robot, q0, lift):
+    for k, turns in enumerate(_lift_turns(q0, q1)):
+        lift, err = _lift(q1, turns)
+        if err > LIFT_TOL or not _worth_certifying(robot, q0, lift):  # float64 cannot hold that lift: passed over
             continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
@@ -223,7 +327,7 @@ def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
     clear = 0.01 * robot.a2 * det_scale(robot)
     found: list[PathResult] = []
     for route in routes:
-        curve = fibre_curve(robot, q0, q1, route, c0[1])
+        curve = fibre_curve(robot, q0, q1, route, c0[1])  # ends at the float lift of q1 nearest its end
         cert = None if curve is None else _certified_polyline(robot, curve)
         if cert is not None:
             bound = "sampled" if route.rho_bound is None else f">= {route.rho_bound:.3g} (the route's bound, in floating point)"
