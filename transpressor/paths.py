@@ -192,7 +192,14 @@ def _from_wrapped_start(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, lim
     certificate: then ``"not_found"``, saying so)."""
     shift = q0 - wrap_angle(q0)
     box = None if limits is None else as_limits(limits) - shift[:, None]
-    inner = _find_path(robot, q0 - shift, wrap_angle(q1), box)
+    # q1 lies within pi of q0 (find_path's target), so at large |q0| q1 - shift is exact (within a
+    # factor 2 of the shift: Sterbenz) and so is adding the shift back (elsewhere the end is snapped).
+    # Where float64 holds no other lift near q0, a construction must end at q1 itself: those that
+    # end at another lift there are passed over.
+    def holds(end: np.ndarray) -> bool:
+        return _lift(q1, _turns_to(q1, end + shift))[1] <= LIFT_TOL
+
+    inner = _find_path(robot, q0 - shift, q1 - shift, box, holds)
     if inner.status != "certified":
         return inner
     W = np.asarray(inner.certificate.waypoints) + shift
@@ -284,9 +291,11 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     return dataclasses.replace(result, within_limits=path_within_limits(result.certificate.waypoints, as_limits(limits)))
 
 
-def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
+def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits, holds=None) -> PathResult:
     """:func:`find_path` on validated ends, each construction ending at the float lift of ``q1``
-    nearest it (:func:`_snap_end`), without the final end and limits checks."""
+    nearest it (:func:`_snap_end`), without the final end and limits checks. ``holds(end)``: can
+    the caller hold that end at its own scale (huge starts, :func:`_from_wrapped_start`)? A
+    construction whose end it cannot hold is passed over."""
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
         c3, b = robot.det_factors(np.stack([q0, q1]))
@@ -302,6 +311,7 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> P
         return PathResult("impossible", "the factor B has opposite signs at the ends")
     box = None if limits is None else as_limits(limits)
     outside: PathResult | None = None  # the first certified path that leaves the limits
+    passed_over = 0  # constructions ending at a lift float64 cannot hold (at the caller's scale)
 
     def accept(result: PathResult) -> bool:
         nonlocal outside
@@ -312,7 +322,10 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> P
 
     for k, turns in enumerate(_lift_turns(q0, q1)):
         lift, err = _lift(q1, turns)
-        if err > LIFT_TOL or not _worth_certifying(robot, q0, lift):  # float64 cannot hold that lift: passed over
+        if err > LIFT_TOL or (holds is not None and not holds(lift)):
+            passed_over += 1  # float64 cannot hold that lift (here, or at the caller's scale)
+            continue
+        if not _worth_certifying(robot, q0, lift):
             continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
@@ -328,6 +341,8 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> P
     found: list[PathResult] = []
     for route in routes:
         curve = fibre_curve(robot, q0, q1, route, c0[1])  # ends at the float lift of q1 nearest its end
+        if curve is not None and holds is not None and not holds(curve.q[-1]):
+            curve, passed_over = None, passed_over + 1
         cert = None if curve is None else _certified_polyline(robot, curve)
         if cert is not None:
             bound = "sampled" if route.rho_bound is None else f">= {route.rho_bound:.3g} (the route's bound, in floating point)"
@@ -344,4 +359,10 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> P
         return max(found, key=lambda r: r.certificate.lower_bound)
     if outside is not None:
         return dataclasses.replace(outside, reason=outside.reason + "; it leaves the joint limits (no construction stayed inside)")
+    if passed_over:
+        raise ValueError(
+            f"q_from: so large that float64 holds few 2 pi lifts of q_to near it within {LIFT_TOL:g} rad "
+            f"(only q_to itself beyond |q| = {EXACT_LIFT:g}), and no path ending at one of those was certified "
+            f"({passed_over} constructions end at lifts float64 cannot hold): start from q_from wrapped to (-pi, pi]"
+        )
     return PathResult("not_found", "no construction was certified (not expected within a class: please report)")
