@@ -154,3 +154,30 @@ def test_the_bound_is_the_documented_one():
     from transpressor.limits import LIFT_TOL as documented
 
     assert documented == LIFT_TOL
+
+
+def test_random_pairs_shifted_by_huge_lifts_end_exactly_or_are_refused():
+    """Adversarial, in the style of the certifier's shifted paths: same-class pairs, q_from and/or q_to moved
+    by 2 pi k with |2 pi k| log-uniform in [1e2, 1e16] on random joints."""
+    from test_certify import shifted
+    from test_fibration import _same_class_pairs
+
+    rng = np.random.default_rng(21)
+    outcomes = {"certified": 0, "refused": 0}
+    for q0, q1 in _same_class_pairs(R, 24, 22):
+        which = rng.integers(3)
+        a = shifted(rng, q0[None], 2, 16)[0] if which != 1 else q0.copy()
+        b = shifted(rng, q1[None], 2, 16)[0] if which != 0 else q1.copy()
+        try:
+            p = find_path(R, a, b)
+        except ValueError as e:
+            assert "not representable in float64 within 1e-12 rad" in str(e) or "float64 holds few 2 pi lifts" in str(e), str(e)
+            assert which != 1 and np.abs(a).max() >= 2.0**14 - 8 * math.pi  # refused only where floats are too sparse
+            outcomes["refused"] += 1
+            continue
+        if p.status == "certified":
+            _assert_exact_end(a, b, p)
+            outcomes["certified"] += 1
+        else:  # never silently wrong: a reason, and no waypoints
+            assert p.certificate is None and p.reason
+    assert outcomes["certified"] >= 4 and outcomes["refused"] >= 2, outcomes
