@@ -181,3 +181,26 @@ def test_random_pairs_shifted_by_huge_lifts_end_exactly_or_are_refused():
         else:  # never silently wrong: a reason, and no waypoints
             assert p.certificate is None and p.reason
     assert outcomes["certified"] >= 4 and outcomes["refused"] >= 2, outcomes
+
+
+def test_find_path_within_limits_ends_exactly_in_joint_values():
+    """A robot with a URDF joint map, q1 given as a huge lift: the end in joint values is its exact lift."""
+    from transpressor.limits import find_path_within_limits
+
+    flip = Transpressor(joint_sign=[1, -1, -1, 1, -1, 1], joint_offset=[0, 0.4, -1.3, 0, 2.0, 0])
+    q = np.asarray(R.ik(paper_pose()).q)
+    qf = flip.from_dh(q[[4, 13]])
+    q1 = qf[1] + TWO_PI * np.array([1e6, -3e9, 2e12, 0, 5e14, -1e15]).round()
+    res, W, _inside = find_path_within_limits(flip, qf[0], q1)
+    assert res.status == "certified", res.reason
+    np.testing.assert_array_equal(W[0], qf[0])
+    for j in range(6):
+        k, err = _arb_turns(float(q1[j]), float(W[-1, j]))
+        assert err <= LIFT_TOL and res.end_turns[j] == k
+    # FK of q1 itself (not of qf[1]: the float q1 is no lift of it), its DH angles s q1 + o reduced exactly
+    # (flip.fk(q1) would round s q1 + o at 1e15 first)
+    from transpressor.certify import _reduce
+
+    theta = [_reduce(float(s * x), float(o))[0] for s, x, o in zip(flip.joint_sign, q1, flip.joint_offset)]
+    assert np.abs(flip.fk(W[-1]) - R.fk(np.array(theta))).max() <= 1e-12
+    assert certify_path(flip, W).certified
