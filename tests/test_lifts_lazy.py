@@ -11,10 +11,11 @@ import pytest
 from flint import arb, ctx
 
 from transpressor import Transpressor
-from transpressor.limits import LIFT_TOL, MAX_LIFTS, apply_limits, lift_counts, lift_value, lifts, nearest_lifts
+from transpressor import limits as L
 from transpressor.poses import pose_from_xyz_rpy
 
 PI = math.pi
+LIFT_TOL = 1e-12  # the documented bound (transpressor.limits.LIFT_TOL)
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "transpressor.urdf"
 POSE = pose_from_xyz_rpy([1.5, 0.0, 0.5], [0.1, 0.2, 0.3])  # 12 IKS
 
@@ -61,7 +62,7 @@ def test_urdf_with_huge_limits_solves_with_bounded_memory(bound):
     # every wrapped solution lies inside the limits, so its nearest lift is itself
     assert res.count == plain.count == 12
     np.testing.assert_array_equal(res.q, plain.q)
-    counts = lift_counts(plain.q, r.limits)
+    counts = L.lift_counts(plain.q, r.limits)
     # independent count: floor((hi - q) / 2 pi) - ceil((lo - q) / 2 pi) + 1 with arb at 200 bits
     ctx.prec = 200
     try:
@@ -107,14 +108,14 @@ def test_answers_equal_a_brute_force_enumeration_on_small_limits(seed_case):
         seed = rng.uniform(-4 * PI, 4 * PI, 6) if seed_case else None
         brute = _brute(res0.q, lim)
         # every lift
-        all_ = apply_limits(res0, lim, lifts_=True, seed=seed)
+        all_ = L.apply_limits(res0, lim, lifts_=True, seed=seed)
         got = [sorted(map(tuple, all_.q[all_.solution == i])) for i in range(res0.count)]
         for g, b in zip(got, brute):
             assert len(g) == len(b)
             if b:
                 np.testing.assert_allclose(np.array(g), np.array(b), atol=1e-12, rtol=0)
         # the nearest lift per IKS
-        one = apply_limits(res0, lim, lifts_=False, seed=seed)
+        one = L.apply_limits(res0, lim, lifts_=False, seed=seed)
         has = [i for i, b in enumerate(brute) if b]
         assert one.solution.tolist() == has
         for v, i in zip(one.q, one.solution):
@@ -131,7 +132,7 @@ def test_lift_values_are_the_nearest_floats_to_the_real_lifts():
     for _ in range(300):
         x = float(rng.uniform(-PI, PI)) * (10.0 ** rng.integers(0, 3))
         k = int(rng.integers(-2600, 2600))
-        v, err = lift_value(x, k)
+        v, err = L.lift_value(x, k)
         e = _arb_lift_error(x, k, v)
         assert e <= err
         if abs(v) < 2.0**14:
@@ -139,7 +140,7 @@ def test_lift_values_are_the_nearest_floats_to_the_real_lifts():
         # nearest float: its neighbours are farther (up to the arb ball's radius)
         for w in (math.nextafter(v, math.inf), math.nextafter(v, -math.inf)):
             assert _arb_lift_error(x, k, w) + arb(2.0**-300) >= e
-    assert lift_value(0.3, 0) == (0.3, 0.0)
+    assert L.lift_value(0.3, 0) == (0.3, 0.0)
 
 
 def test_lifts_that_float64_cannot_hold_are_refused_with_the_reason():
@@ -156,9 +157,9 @@ def test_lifts_materialise_at_most_max_lifts():
     q = np.zeros((1, 6))
     lim = np.array([[-40.0, 40.0]] * 6)  # 13 lifts per joint: 13^6 = 4.8e6 > 2^20
     with pytest.raises(ValueError, match=r"limits: 4\.83e\+06 2 pi lifts .* max_lifts = 1048576"):
-        lifts(q, lim)
-    assert MAX_LIFTS == 2**20
-    Q, row = lifts(q, lim, max_lifts=13**6)
+        L.lifts(q, lim)
+    assert L.MAX_LIFTS == 2**20 and L.LIFT_TOL == LIFT_TOL
+    Q, row = L.lifts(q, lim, max_lifts=13**6)
     assert len(Q) == 13**6 and np.all(row == 0)
-    Q, row = nearest_lifts(q, lim, ref=np.full(6, 39.0))
+    Q, row = L.nearest_lifts(q, lim, ref=np.full(6, 39.0))
     np.testing.assert_allclose(Q, np.full((1, 6), 12 * PI), atol=1e-12)
