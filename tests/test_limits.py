@@ -154,7 +154,7 @@ def test_certified_paths_in_joint_values_and_limits():
     assert np.all(np.sign(d) == np.sign(d[0])) and np.abs(flip.fk(Wf[-1]) - flip.fk(qf[1])).max() <= 1e-12
 
 
-def test_certifier_takes_a_joint_map_exactly_and_the_path_finder_points_to_the_dh_route():
+def test_certifier_takes_a_joint_map_exactly_and_the_path_finder_works_in_joint_values():
     import dataclasses
 
     from transpressor import Transpressor
@@ -166,8 +166,9 @@ def test_certifier_takes_a_joint_map_exactly_and_the_path_finder_points_to_the_d
     mapped = dataclasses.replace(Transpressor(), joint_sign=sign, joint_offset=offset)
     q0 = np.array([0.1, 0.3, 0.2, 0.4, -0.5, 0.0])
     q1 = q0 + np.array([0.2, 0.1, 0.05, 0.1, 0.1, 0.3])
-    with pytest.raises(ValueError, match="find_path_within_limits"):
-        find_path(mapped, q0, q1)
+    fp = find_path(mapped, q0, q1)  # in the robot's joint values, certified about the returned floats
+    assert fp.status == "certified" and np.array_equal(fp.waypoints[0], q0)
+    assert np.array_equal(fp.waypoints[-1], q1) and certify_path(mapped, fp.waypoints).certified
     W = np.stack([q0, q1])
     got, dh = certify_path(mapped, W), certify_path(Transpressor(), mapped.to_dh(W))
     assert got.status == dh.status == "certified" and got.min_abs_det == dh.min_abs_det

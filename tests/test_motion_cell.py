@@ -50,10 +50,3 @@ def test_cell_tracking_reproduces_the_world_tcp_path_and_finds_the_fold(cell_pat
     for f in tr.folds:
         assert abs(f.s - s_fold) < 1e-7
 
-
-def test_joint_maps_are_refused_with_a_reason(cell_path):
-    import dataclasses
-
-    mapped = dataclasses.replace(CELL, joint_sign=np.array([1, -1, 1, 1, 1, 1.0]), joint_offset=np.zeros(6))
-    with pytest.raises(ValueError, match="joint map"):
-        track(mapped, cell_path)

@@ -74,6 +74,36 @@ def _offset(robot) -> np.ndarray:
     return np.zeros(6) if robot.joint_offset is None else robot.joint_offset
 
 
+def has_joint_map(robot) -> bool:
+    """Whether ``robot`` has a joint map (its joint values ``q`` differ from the DH angles)."""
+    return robot.joint_offset is not None or robot.joint_sign is not None
+
+
+def joint_map(robot) -> tuple[np.ndarray, np.ndarray]:
+    """``(joint_sign, joint_offset)`` as float arrays (the identity map: ones and zeros)."""
+    return _sign(robot), _offset(robot)
+
+
+def from_dh_lifted(robot, theta) -> np.ndarray:
+    """Joint values ``joint_sign * (theta - joint_offset)`` of DH angles, *not* wrapped (a
+    continuous curve ``theta(s)`` stays continuous), ``(6,)`` or ``(N, 6)``."""
+    ths, single = dh.as_joint_batch(theta, "theta")
+    q = (ths - _offset(robot)) * _sign(robot)
+    return q[0] if single else q
+
+
+def convention(robot) -> str:
+    """One line naming the joint convention of every table and ``"q"`` field: the robot's
+    joint values, and how they relate to the paper's DH angles ``theta``."""
+    if not has_joint_map(robot):
+        return "joint values q1..q6 (rad): the DH angles theta of this arm"
+    fmt = lambda a: "[" + ", ".join(f"{v:.6g}" for v in a) + "]"  # noqa: E731
+    return (
+        "joint values q1..q6 (rad) of the URDF: DH theta = joint_sign * q + joint_offset, "
+        f"joint_sign {fmt(_sign(robot))}, joint_offset {fmt(_offset(robot))}"
+    )
+
+
 def to_dh(robot, q) -> np.ndarray:
     """DH angles ``theta = joint_sign * q + joint_offset`` of joint values ``q`` (``(6,)`` or ``(N, 6)``)."""
     qs, single = dh.as_joint_batch(q)

@@ -13,6 +13,7 @@ from .cli_checks import (
     FINITE, IK_RATE, IMAGE_SUFFIXES, OneLineError, OneLineGroup, check_size, dumps, load_pose_file, output_dir,
     output_file,
 )
+from . import cell
 from .poses import paper_pose, pose_from_xyz_rpy
 from .robot import Transpressor
 from .validation import index_pair, pose_batch
@@ -297,13 +298,20 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
     check_size(f"ik of {len(poses)} pose(s)", len(poses) * per_pose, len(poses) * 4000 + 9.0 * n_samples, yes, "--n or the poses")
     results = robot.ik_batch(poses, method=method, n=n_samples)  # errors: one line, from the root group
     if as_json:  # one shape for one pose and for many: {"robot", "poses": [one record per pose]}
-        data = [r.to_dict(robot.det_jacobian(r.q) if r.count else None) for r in results]
+        data = [with_q_dh(robot, r.to_dict(robot.det_jacobian(r.q) if r.count else None)) for r in results]
         click.echo(dumps({"robot": robot.record(), "poses": data}, indent=2))
         return
     for k, res in enumerate(results):
         if len(results) > 1:
             click.echo(f"pose {k}:")
-        click.echo(res.table(robot.det_jacobian(res.q) if res.count else None))
+        click.echo(res.table(robot.det_jacobian(res.q) if res.count else None, convention=cell.convention(robot)))
+
+
+def with_q_dh(robot: Transpressor, record: dict) -> dict:
+    """A pose record of ``ik --json`` with each solution's DH angles ``"q_dh"`` beside its joint values ``"q"``."""
+    for sol in record["solutions"]:
+        sol["q_dh"] = [float(v) for v in robot.to_dh(np.array(sol["q"]))]
+    return record
 
 
 @main.command()
@@ -562,12 +570,6 @@ def cusp(robot: Transpressor, poses: np.ndarray, index: int, as_json: bool, plot
     Default pose: the paper's pose (Eq. 1) at p_Ez = sqrt(5)."""
     from .cusp import cusp_report, format_report, plot_paths
 
-    if robot.joint_sign is not None or robot.joint_offset is not None:
-        import dataclasses
-
-        # The path certifier works on DH angles: analyse the same cell in DH joint coordinates.
-        robot = dataclasses.replace(robot, joint_offset=None, joint_sign=None, limits=None, source=None)
-        click.echo("note: the URDF's joint convention differs from the DH one; joint angles below are DH angles", err=True)
     if index >= len(poses):
         raise click.BadParameter(f"{index} is out of range: {len(poses)} pose(s) given", param_hint="--index")
     if len(poses) > 1:

@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from . import cell
 from .limits import path_within_limits
 from .paths import certify_path, find_path, sample_polyline, shortest_lift
 from .poses import as_pose_batch, describe_pose, paper_pose
@@ -35,7 +36,7 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     Parameters
     ----------
     robot : the design (default: the paper's ``a2=3, d4=2, a5=1/2``).
-    T : ``(4, 4)`` pose of ``T_E`` in the base frame, validated like the IK's poses
+    T : ``(4, 4)`` pose (of ``T_E`` in ``T_1``; with a tool or base the TCP in the world), validated like the IK's poses
         (:func:`transpressor.poses.as_pose_batch`; ``ValueError`` otherwise). Default: the
         paper's pose (Eq. 1) at ``p_Ez = sqrt(5)``; other heights via ``paper_pose(p_ez)``.
     progress : show a progress bar over the pairs (stderr).
@@ -50,10 +51,14 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     - ``ik_method``: the IK solver used (``"analytic"`` for the paper's families, else ``"exact"``).
     - ``count``: number of isolated IKS (0 for an unreachable pose or a continuum);
       ``infinite``: the pose has a continuum of IKS (then no solutions and no pairs).
-    - ``solutions``: per IKS the record of :func:`transpressor.ik.result.solution_record`
-      (the same fields as ``ik --json``: ``"q"``, ``"residual"``, ``"det_J"``, ``"aspect"``,
+    - ``convention``: the joint convention in words (:func:`transpressor.cell.convention`).
+    - ``solutions``: per IKS, in the order and numbering of :meth:`Transpressor.ik` (and of
+      ``ik``, ``view`` and ``track``'s start branches), the record of
+      :func:`transpressor.ik.result.solution_record` (the same fields as ``ik --json``: ``"q"``
+      (the robot's joint values: a URDF's for a robot with a joint map), ``"q_dh"`` (the DH
+      angles ``theta = joint_sign * q + joint_offset``), ``"residual"``, ``"det_J"``, ``"aspect"``,
       ``"signs"``, ``"shoulder"``, ``"elbow"``, ``"labels"``, ``"paper_name"``) plus ``"c3"``,
-      ``"B"`` (the factors' values) and ``"singular"`` (a sign within
+      ``"B"`` (the factors' values at ``q_dh``) and ``"singular"`` (a sign within
       :data:`transpressor.singularity.SINGULAR_TOL` of 0; then ``"aspect"`` is ``None``).
     - ``aspects``: ``{"k": [IKS indices]}`` of the aspects present, numbered ``0..3`` in the
       fixed order of :data:`transpressor.singularity.ASPECTS` ``(+,+), (+,-), (-,+), (-,-)``;
@@ -69,7 +74,7 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
       factors whose sign differs at the two ends, ``["c3"]``, ``["B"]`` or both; else ``[]``),
       ``"min_abs_det"`` (certified lower bound of ``|det J|`` on the path, ``None`` unless
       certified), ``"sampled_min_abs_det"`` (smallest ``|det J|`` met by the certifier),
-      ``"waypoints"`` (the joint polyline, not wrapped, or ``None``), ``"within_limits"``
+      ``"waypoints"`` (the joint polyline in joint values, not wrapped, or ``None``), ``"within_limits"``
       (whether a certified path stays inside :attr:`Transpressor.joint_limits`, else ``None``)``}``.
     - ``summary``: counts ``{"same_class", "certified", "not_found", "cross_class",
       "impossible", "singular_end", "outside_limits"}`` (``certified``/``not_found`` among the
@@ -91,9 +96,11 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     singular = (signs == 0).any(axis=1)
     cls = aspect_index(signs)  # fixed aspect numbers, -1 when near-singular
     paper = res.paper_names
+    q_dh = robot.to_dh(q) if n else np.zeros((0, 6))
     solutions = [
         {
             **solution_record(q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i]),
+            "q_dh": [float(v) for v in q_dh[i]],  # the DH angles theta = joint_sign * q + joint_offset
             "signs": [int(v) for v in signs[i]],  # aspect_class's signs (the same tolerance)
             "c3": float(c3[i]),
             "B": float(b[i]),
@@ -147,6 +154,7 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
         "robot": robot.record(),
         "pose": T.tolist(),
         "pose_label": describe_pose(T),
+        "convention": cell.convention(robot),
         "ik_method": res.method,
         "count": n,
         "infinite": bool(res.infinite),
@@ -192,7 +200,9 @@ def format_report(rep: dict) -> str:
     if rep["singular"]:
         lines.append(f"  near-singular IKS (c3 or B within tolerance of 0, in no class): {rep['singular']}")
     lines.append("")
-    lines.append("  # aspect " + "".join(f"{'theta' + str(i + 1):>9}" for i in range(6)) + "      det J  name")
+    if rep.get("convention"):
+        lines.append(rep["convention"])
+    lines.append("  # aspect " + "".join(f"{'q' + str(i + 1):>9}" for i in range(6)) + "      det J  name")
     for i, sol in enumerate(sols):
         k = "sing." if sol["aspect"] is None else str(sol["aspect"])
         name = sol["paper_name"] or sol["labels"]

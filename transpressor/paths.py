@@ -148,6 +148,34 @@ def _from_wrapped_start(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, lim
     return dataclasses.replace(inner, certificate=cert, reason=inner.reason + " (built at the wrapped start, shifted back by whole turns)")
 
 
+def _find_path_mapped(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
+    """:func:`find_path` for a robot with a URDF joint map ``theta = joint_sign * q + joint_offset``.
+
+    The constructions run in DH angles on the bare arm (the map is affine: straight joint paths
+    stay straight, and ``det J`` only gains the factor ``prod(joint_sign)``); the waypoints are
+    mapped back to joint values on the lift of ``q0``, the end set to the lift ``q1 + 2 pi k``
+    itself, and that float polyline is certified again with the map taken exactly
+    (:func:`certify_path`), so the certificate is about the very waypoints returned.
+    """
+    sign = np.ones(6) if robot.joint_sign is None else np.asarray(robot.joint_sign, dtype=float)
+    offset = np.zeros(6) if robot.joint_offset is None else np.asarray(robot.joint_offset, dtype=float)
+    box = None
+    if limits is not None:
+        with np.errstate(invalid="ignore"):  # infinite bounds stay infinite
+            box = np.sort(as_limits(limits) * sign[:, None] + offset[:, None], axis=1)  # a flipped joint swaps its bounds
+    inner = _find_path(Transpressor(*robot.params), robot.to_dh(q0), robot.to_dh(q1), box)
+    if inner.status != "certified":
+        return inner
+    W = (np.asarray(inner.certificate.waypoints, dtype=float) - offset) * sign
+    W += q0 - W[0]  # rounding only (W[0] maps q0 there and back): the same shift for every waypoint
+    W[0] = q0
+    W[-1] = q1 + 2 * np.pi * np.round((W[-1] - q1) / (2 * np.pi))  # end on a lift of q_to, not near one
+    cert = certify_path(robot, W)
+    if not cert.certified:  # rounding of the map moved a waypoint onto a singularity: never hidden
+        return PathResult("not_found", f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}")
+    return dataclasses.replace(inner, certificate=cert)
+
+
 def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     """A certified singularity-free path from ``q_from`` to (a ``2 pi`` lift of) ``q_to``.
 
@@ -162,16 +190,18 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
 
     Parameters
     ----------
-    q_from, q_to : ``(6,)`` joint vectors (DH, radians, any lift).
-    limits : optional ``(6, 2)`` joint limits: constructions whose certified path leaves them
+    q_from, q_to : ``(6,)`` joint vectors: the robot's joint values (radians, any lift; with a
+        URDF joint map the file's, ``theta = joint_sign * q + joint_offset`` in DH angles).
+    limits : optional ``(6, 2)`` joint limits (in joint values): constructions whose certified path leaves them
         are passed over for the next (every via-``c4`` route is then tried); if all leave them,
         the first certified path is returned with ``within_limits=False`` and ``reason`` saying so.
 
     Returns
     -------
     PathResult
-        With the certificate (its ``waypoints`` start at ``q_from`` and end at a ``2 pi``
-        lift of ``q_to``) and the ``method`` used.
+        With the certificate (its ``waypoints``, joint values like ``q_from``, start at
+        ``q_from`` and end at a ``2 pi`` lift of ``q_to``; with a joint map the certificate is
+        about those mapped-back waypoints, the map taken exactly) and the ``method`` used.
     """
     result = _find_path(robot, q_from, q_to, limits)
     if limits is None or result.status != "certified":
@@ -183,7 +213,7 @@ def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
     """:func:`find_path` without the final limits check."""
     q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
     if robot.joint_offset is not None or robot.joint_sign is not None:
-        raise ValueError(JOINT_MAP_REFUSAL)
+        return _find_path_mapped(robot, q0, q1, limits)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
         c3, b = robot.det_factors(np.stack([q0, q1]))

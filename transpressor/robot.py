@@ -68,7 +68,9 @@ class Transpressor:
     of size O(1) (metres for an industrial arm).
 
     Joint vectors are the robot's joint values in radians (DH angles unless a joint map is
-    set), ``(6,)`` or ``(N, 6)``; poses are 4x4 homogeneous matrices of the TCP in the world
+    set), ``(6,)`` or ``(N, 6)``, in and out of every method (``ik``, ``track``, ``plan``,
+    :func:`transpressor.paths.find_path`, ``cusp``); DH angles appear only where named so
+    (:meth:`to_dh`, ``q_dh`` fields); poses are 4x4 homogeneous matrices of the TCP in the world
     (``base @ T_E @ tool``, which is ``T_E = T_7`` in ``T_1`` without a tool and base; see
     :mod:`transpressor.cell`). Every method validates its input with
     :mod:`transpressor.validation` (``ValueError`` naming the argument and its shape; integer
@@ -282,12 +284,16 @@ class Transpressor:
         return transpressor_models(*self.params)
 
     def record(self) -> dict:
-        """JSON-ready design: ``{"a2", "d4", "a5", "d1", "tool", "base"}`` (4x4 lists or ``None``);
-        the ``robot`` entry of every ``--json`` output."""
+        """JSON-ready design: ``{"a2", "d4", "a5", "d1", "tool", "base", "joint_sign",
+        "joint_offset"}`` (4x4 lists, 6-lists or ``None``); the ``robot`` entry of every
+        ``--json`` output. Every ``"q"`` there is in joint values, DH ``theta = joint_sign * q +
+        joint_offset`` (``None``: the identity)."""
         return {
             "a2": self.a2, "d4": self.d4, "a5": self.a5, "d1": self.d1,
             "tool": None if self.tool is None else np.asarray(self.tool, dtype=float).tolist(),
             "base": None if self.base is None else np.asarray(self.base, dtype=float).tolist(),
+            "joint_sign": None if self.joint_sign is None else [float(v) for v in self.joint_sign],
+            "joint_offset": None if self.joint_offset is None else [float(v) for v in self.joint_offset],
         }
 
     def describe(self) -> str:

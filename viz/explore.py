@@ -112,7 +112,7 @@ def _solved(robot: Transpressor, pose_key: tuple):
 
 @lru_cache(maxsize=512)
 def _verdict(robot: Transpressor, pose_key: tuple, i: int, j: int):
-    """find_path's verdict on the pair, in DH angles (a URDF's joint map) and inside the joint limits."""
+    """find_path's verdict on the pair, in the robot's joint values, inside the joint limits."""
     view = _solved(robot, pose_key)
     result, _waypoints, inside = find_path_within_limits(robot, view.q[i], view.q[j])
     if result.status == "certified" and not inside:
@@ -159,9 +159,8 @@ def path(args: dict, cell: Transpressor | None = None) -> dict:
            "bound": None if r.certificate is None else float(r.certificate.lower_bound)}
     if r.status == "certified" and args.get("full") == "1":
         vis = recording_viewer()
-        # the verdict's own path (its waypoints are joint values unless a URDF joint map makes them DH angles)
-        mapped = robot.joint_offset is not None or robot.joint_sign is not None
-        _, data = path_scene(robot, vis, view.q, i, j, view.colours, result=None if mapped else r)
+        # the verdict's own path (its certificate is about the waypoints in joint values, a joint map or not)
+        _, data = path_scene(robot, vis, view.q, i, j, view.colours, result=r)
         out["path"] = data
         out["commands"] = encode_commands(commands_of(vis))
     return out

@@ -17,8 +17,10 @@ class IKResult:
 
     Attributes
     ----------
-    q : ``(k, 6)`` DH joint angles in radians, wrapped to ``(-pi, pi]``, sorted
-        lexicographically; ``k`` may be 0 (unreachable pose).
+    q : ``(k, 6)`` joint values in radians, wrapped to ``(-pi, pi]``, sorted
+        lexicographically; ``k`` may be 0 (unreachable pose). They are the robot's own joint
+        values: the DH angles of a bare arm, a URDF's joint values for a robot with a joint
+        map (:mod:`transpressor.cell`; ``Transpressor.to_dh`` gives the DH angles).
     residuals : ``(k,)`` ``|p(q) - p_E| + ||R(q) - R_E||_F`` of each row.
     labels : ``(k, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b`` (see :mod:`.labels`).
     infinite : the pose has a continuum of solutions; ``q`` is then empty.
@@ -112,8 +114,9 @@ class IKResult:
         """Aspect class ``(sign c3, sign B)`` of each solution."""
         return [(int(c), int(b)) for c, b in zip(self.sign_c3, self.sign_b)]
 
-    def table(self, det_j=None) -> str:
-        """Plain-text table of the solutions (with a ``det J`` column when ``det_j`` is given)."""
+    def table(self, det_j=None, convention: str | None = None) -> str:
+        """Plain-text table of the solutions (with a ``det J`` column when ``det_j`` is given;
+        ``convention``, e.g. :func:`transpressor.cell.convention`, is printed above the columns)."""
         if self.infinite:
             return "infinitely many solutions (a continuous family)"
         lines = [f"{self.count} solution(s) [{self.method}]"]
@@ -122,7 +125,9 @@ class IKResult:
         if self.count:
             paper = self.paper_names
             det = "" if det_j is None else "      det J"
-            hdr = "  # " + "".join(f"{'theta' + str(i + 1):>10}" for i in range(6)) + f"   residual{det}  general labels"
+            if convention:
+                lines.append(convention)
+            hdr = "  # " + "".join(f"{'q' + str(i + 1):>10}" for i in range(6)) + f"   residual{det}  general labels"
             lines.append(hdr + ("  |  the paper's name" if paper else ""))
             for i, (q, r, g) in enumerate(zip(self.q, self.residuals, self.general_labels)):
                 d = "" if det_j is None else f"  {float(det_j[i]):+9.4f}"
@@ -157,7 +162,7 @@ NEAR_CONTINUUM_WARNING = (
 def solution_record(q, labels, det_j: float | None, residual: float | None, paper_name: str | None) -> dict:
     """The one JSON record of an IKS, shared by ``ik --json`` and ``cusp --json``.
 
-    ``{"q"`` (6 DH angles, rad), ``"residual"``, ``"det_J"``, ``"aspect"`` (number ``0..3`` of
+    ``{"q"`` (the robot's 6 joint values, rad: DH angles unless a URDF joint map is set), ``"residual"``, ``"det_J"``, ``"aspect"`` (number ``0..3`` of
     :data:`~.labels.ASPECTS`, ``None`` when near-singular), ``"signs"`` (``[sign c3, sign B]``),
     ``"shoulder"``, ``"elbow"`` (``+1/-1/0``), ``"labels"`` (the general labels in words),
     ``"paper_name"`` (the paper's name, closed-form families only, else ``None``)``}``.

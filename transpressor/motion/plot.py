@@ -67,7 +67,7 @@ def plot_tracking(tracking, output, plan=None, title: str | None = None) -> Path
                     axes[j].plot([seg.s[0], seg.s[0]], [seg.q[0, j], seg.q[-1, j]], "k-", lw=2.2, alpha=0.6)
                     axes[j].plot([seg.s[0]], [seg.q[-1, j]], "k^", ms=5)
     for j in range(6):
-        axes[j].set_ylabel(f"theta{j + 1} [rad]")
+        axes[j].set_ylabel(f"q{j + 1} [rad]")  # the robot's joint values (DH angles unless a joint map is set)
     axes[6].set_ylabel("|det J|")
     axes[6].set_xlabel("path parameter s")
     handles = [plt.Line2D([], [], color=c, label=f"aspect {k} (sign c3, sign B) = {ASPECTS[k]}") for k, c in enumerate(ASPECT_COLOURS)]

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from flint import arb, arb_mat
 
-from .. import dh
+from .. import cell, dh
 from ..robot import Transpressor
 from .toolpath import ToolPath
 
@@ -180,7 +180,13 @@ def _ds_error(fr, ball) -> list[arb]:
 
 
 def box_test(robot: Transpressor, path: ToolPath, s_a: float, s_b: float, y: np.ndarray, rad: np.ndarray, qs=()) -> StepCertificate:
-    """Krawczyk test on the box ``y +- rad`` (floats, radians) over ``[s_a, s_b]``; the points ``qs`` must lie in it."""
+    """Krawczyk test on the box ``y +- rad`` (floats, radians) over ``[s_a, s_b]``; the points ``qs`` must lie in it.
+
+    The box is in the robot's joint values. With a URDF joint map the test is on
+    ``G(q, s) = F(joint_sign * q + joint_offset, s)``: the DH angles are arb balls of the exact
+    affine image (``sign * x`` is exact, the offset's sum is enclosed) and ``dG/dq = dF/dtheta
+    diag(joint_sign)``, so no rounded conversion enters the proof.
+    """
     X = [arb(float(m), float(r)) for m, r in zip(y, rad)]
     for q in qs:  # the sample points must lie in the box (arb may round the radius up only)
         if not all(x.contains(arb(float(v))) for x, v in zip(X, q)):
@@ -189,18 +195,27 @@ def box_test(robot: Transpressor, path: ToolPath, s_a: float, s_b: float, y: np.
     ball_S = path.ball(s_a, s_b)
     ball_m = path.ball(s_m, s_m)
     yb = [arb(float(v)) for v in y]
-    Fy, fr_y = _error_and_jacobian(robot, yb, ball_m.p, ball_m.R, False)
+    mapped = cell.has_joint_map(robot)
+    sign, offset = cell.joint_map(robot)
+    if mapped:
+        to_theta = lambda balls: [arb(float(g)) * x + arb(float(o)) for g, x, o in zip(sign, balls, offset)]  # noqa: E731
+    else:
+        to_theta = lambda balls: balls  # noqa: E731
+    Fy, fr_y = _error_and_jacobian(robot, to_theta(yb), ball_m.p, ball_m.R, False)
     G = _ds_error(fr_y, ball_S)
-    _FX, frX = _error_and_jacobian(robot, X, ball_S.p, ball_S.R, False)
+    _FX, frX = _error_and_jacobian(robot, to_theta(X), ball_S.p, ball_S.R, False)
     delta = [x - v for x, v in zip(X, yb)]
-    JX = _centred_jacobian(fr_y, frX, ball_S.R, delta)
+    # theta - theta(y) = sign * (q - y) exactly; the centred form is in theta, dG/dq scales its columns
+    JX = _centred_jacobian(fr_y, frX, ball_S.R, [arb(float(g)) * d for g, d in zip(sign, delta)] if mapped else delta)
+    if mapped:
+        JX = [[JX[i][j] * arb(float(sign[j])) for j in range(6)] for i in range(6)]
     # a zero of F is an IK solution unless R(q) and R_E(s) differ by a half-turn: exclude it
     RX = arb_mat([[frX[6][i, j] for j in range(3)] for i in range(3)])
     tr = (ball_S.R.transpose() * RX).trace()
     if not tr > -1:
         return StepCertificate(False, False, "the rotation error could reach a half-turn on the box", np.inf)
     # C ~ (dF/dq)^-1; dF/dq equals the geometric Jacobian at a solution, and C needs no accuracy
-    Jf = dh.jacobian(y, robot.table)
+    Jf = dh.jacobian(cell.to_dh(robot, y), robot.table) * sign if mapped else dh.jacobian(y, robot.table)
     try:
         Cf = np.linalg.inv(Jf)
     except np.linalg.LinAlgError:
@@ -260,7 +275,9 @@ def certify_step(
     Newton, and every piece passes :func:`box_test`. At every node (including both ends) a
     point test proves a true solution within :data:`POINT_RADIUS` of the node, and that small
     box lies in both neighbouring boxes, so consecutive boxes carry the same solution curve.
-    ``q_a, q_b`` are lifted joint vectors (``q_b`` the lift reached along the branch).
+    ``q_a, q_b`` are lifted joint vectors (``q_b`` the lift reached along the branch), in the
+    robot's joint values (a URDF joint map taken exactly, see :func:`box_test`); ``path`` is the
+    flange path of an arm without tool and base (:func:`~.toolpath.reduce_to_flange`).
     """
     from ..ik.polish import newton_polish
 
@@ -271,7 +288,11 @@ def certify_step(
     fr = np.empty((7, 4, 4))
 
     def point_on_branch(q_guess, s):
-        q, res = newton_polish(np.ascontiguousarray(q_guess, dtype=float), path.poses(s)[0], robot.table, 30, fr)
+        if cell.has_joint_map(robot):  # Newton on the DH angles; any float point will do, the boxes prove it
+            th, res = newton_polish(np.ascontiguousarray(cell.to_dh(robot, q_guess)), path.poses(s)[0], robot.table, 30, fr)
+            q = cell.from_dh_lifted(robot, th)
+        else:
+            q, res = newton_polish(np.ascontiguousarray(q_guess, dtype=float), path.poses(s)[0], robot.table, 30, fr)
         return q if res <= 1e-11 else None
 
     k = max(1, int(np.ceil(np.max(np.abs(q_b - q_a)) / sub_step)))

@@ -298,16 +298,12 @@ class FlangePath(ToolPath):
 def reduce_to_flange(robot, path: ToolPath):
     """``(arm, path)`` for tracking: a cell's robot without its tool and base, and its path as
     the flange sees it (:class:`FlangePath`); a bare arm and its path unchanged. A joint map (a
-    URDF's own joint convention) is refused: tracking runs in DH angles."""
+    URDF's own joint convention) is kept: tracking runs in the robot's joint values, the DH
+    angles ``theta = joint_sign * q + joint_offset`` taken exactly where they are needed."""
     import dataclasses
 
     from .. import cell
 
-    if robot.joint_offset is not None or robot.joint_sign is not None:
-        raise ValueError(
-            "track/plan run in DH angles: a robot with a URDF joint map (joint_offset/joint_sign) is not supported yet; "
-            "build it as Transpressor(a2, d4, a5, d1, tool=..., base=...)"
-        )
     if robot.tool is None and robot.base is None:
         return robot, path
     eye = np.eye(4)

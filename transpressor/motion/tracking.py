@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import dh
+from .. import cell, dh
 from ..ik.polish import newton_polish
 from ..robot import Transpressor
 from ..singularity import aspect_class
@@ -57,7 +57,8 @@ class Branch:
     Attributes
     ----------
     s, q : ``(K,)`` path parameters (every global sample in the interval) and ``(K, 6)``
-        joint vectors (DH radians, continuous lifts, not wrapped).
+        joint vectors: the robot's joint values (radians, continuous lifts, not wrapped; with a
+        URDF joint map the file's, DH ``theta = joint_sign * q + joint_offset``).
     aspect : index into :data:`ASPECTS` of the class ``(sign c3, sign B)``, constant along it.
     start, end : ``"path_start"`` / ``"path_end"``, ``"fold"`` or ``"joint_limit"``.
     start_partner, end_partner : at a fold, the index of the branch it merges with.
@@ -175,6 +176,23 @@ class Tracking:
         return "\n".join(lines)
 
 
+def joint_jacobian(robot: Transpressor, q) -> np.ndarray:
+    """``dX/dq`` of the flange in the robot's joint values: the DH Jacobian at
+    ``theta = joint_sign * q + joint_offset`` times ``diag(joint_sign)`` (rows ``(v, omega)``)."""
+    if not cell.has_joint_map(robot):
+        return dh.jacobian(q, robot.table)
+    return dh.jacobian(cell.to_dh(robot, q), robot.table) * cell.joint_map(robot)[0]
+
+
+def polish(robot: Transpressor, q: np.ndarray, TE: np.ndarray, iters: int, fr: np.ndarray) -> tuple[np.ndarray, float]:
+    """Newton polish of joint values ``q`` towards the flange pose ``TE``: run on the DH angles,
+    returned as joint values next to ``q`` (not wrapped); ``(q, residual)``."""
+    if not cell.has_joint_map(robot):
+        return newton_polish(np.ascontiguousarray(q, dtype=float), TE, robot.table, iters, fr)
+    th, res = newton_polish(np.ascontiguousarray(cell.to_dh(robot, q)), TE, robot.table, iters, fr)
+    return cell.from_dh_lifted(robot, th), res
+
+
 def _wrapdiff(a, b):
     """``a - b`` wrapped to ``[-pi, pi)`` per joint."""
     return np.mod(a - b + np.pi, TWO_PI) - np.pi
@@ -250,7 +268,7 @@ class _Tracker:
         tw = self._twists(ts)
 
         def f(q, k):
-            J = dh.jacobian(q, self.robot.table)
+            J = joint_jacobian(self.robot, q)
             rhs = np.broadcast_to(tw[k], (len(q), 6))[..., None]
             try:
                 return np.linalg.solve(J, rhs)[..., 0]
@@ -264,8 +282,7 @@ class _Tracker:
         return Q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
     def correct(self, q: np.ndarray, s: float) -> tuple[np.ndarray, float]:
-        TE = self.path.poses(s)[0]
-        return newton_polish(np.ascontiguousarray(q), TE, self.robot.table, 20, self.fr)
+        return polish(self.robot, q, self.path.poses(s)[0], 20, self.fr)
 
     def match(self, QA: np.ndarray, a: float, b: float, EB: np.ndarray, tiny: bool):
         """Match lifted ``QA`` at ``a`` to exact ``EB`` at ``b``.
@@ -333,8 +350,10 @@ def track(
     ----------
     robot : the arm.
     path : a :class:`~.toolpath.ToolPath`, ``s`` in ``[0, 1]``: TCP poses in the world for a
-        robot with a tool or base (tracked as :class:`~.toolpath.FlangePath` by the bare arm,
-        whose DH angles are the robot's joint values).
+        robot with a tool or base (tracked as :class:`~.toolpath.FlangePath` by the arm without
+        them). Every joint vector in and out is the robot's joint values (a URDF's joint map is
+        kept: the branches start in the order of :meth:`~transpressor.Transpressor.ik`'s
+        solutions at ``s = 0``, and the step certificates take the map exactly).
     samples : initial number of equally spaced samples (>= 2); refined adaptively.
     max_step : largest joint motion (rad, any joint) between consecutive samples of a branch.
     limits : ``(6, 2)`` joint limits on the continuous lifts, or ``(2,)`` for all joints;
