@@ -761,7 +761,7 @@ def track(robot: Transpressor, path, track_options: dict, as_json: bool, plot: P
 @cell_options
 @tool_path_options
 @tracking_options
-@click.option("--from", "start_q", type=FINITE, nargs=6, default=None, metavar="Q1 .. Q6", help="Start configuration (an IKS of the start pose); default: any.")
+@click.option("--from", "start_q", type=FINITE, nargs=6, default=None, metavar="Q1 .. Q6", help="Start configuration: joint values (the URDF's with --urdf) of an IKS of the start pose; default: any.")
 @click.option("--json", "as_json", is_flag=True, help="Print the plan as JSON.")
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False, path_type=Path), default=None, callback=output_file((".npy", ".json")),

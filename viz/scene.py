@@ -31,7 +31,7 @@ import numpy as np
 import pinocchio as pin
 from pinocchio.visualize import MeshcatVisualizer
 
-from transpressor.cell import inverse
+from transpressor.cell import convention, inverse
 from transpressor.limits import find_path_within_limits, path_within_limits
 from transpressor.paths import sample_polyline
 from transpressor.poses import describe_pose
@@ -393,6 +393,7 @@ def show_solutions(
         "title": f"Transpressor: {n} IKS of {describe_pose(T)}",
         "design": {"a2": robot.a2, "d4": robot.d4, "a5": robot.a5, "d1": robot.d1},
         "pose": describe_pose(T), "count": n, "infinite": bool(res.infinite), "method": res.method,
+        "convention": convention(robot),  # every "q" here: the robot's joint values
         "layout": layout, "solutions": sols, "classes": class_list,
         "camera": {"lo": [float(v) for v in lo], "hi": [float(v) for v in hi], "azimuth": az, "elevation": el, "fov": FOV},
         "path": None,
