@@ -251,6 +251,7 @@ def test_cli_track_and_plan_accept_the_urdf(robot, urdf):
         ends.append([*T[:3, 3], *Rotation.from_matrix(T[:3, :3]).as_euler("xyz")])
     args = ["--urdf", urdf, "--tip", TIP, "--start", *ends[0], "--end", *ends[1], "--samples", 21, "--no-certify"]
     tr = json.loads(_cli("track", *args, "--json"))
+    assert tr["convention"].startswith("joint values q1..q6 (rad) of the URDF")
     start = pose_from_xyz_rpy(ends[0][:3], ends[0][3:])
     ik_json = json.loads(_cli("ik", "--urdf", urdf, "--tip", TIP, *_matrix(start), "--method", "exact", "--json"))
     first = [b["q"][0] for b in tr["branches"] if b["s"][0] == 0.0]
@@ -258,4 +259,5 @@ def test_cli_track_and_plan_accept_the_urdf(robot, urdf):
     out = CliRunner().invoke(main, ["plan", *[str(a) for a in args], "--json"])
     assert "not supported" not in out.output and out.exit_code in (0, 1), out.output
     P = json.loads(out.output)
+    assert P["convention"] == tr["convention"]
     assert P["segments"] and P["segments"][0]["q"][0] in first

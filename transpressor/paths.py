@@ -212,8 +212,6 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
 def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
     """:func:`find_path` without the final limits check."""
     q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
-    if robot.joint_offset is not None or robot.joint_sign is not None:
-        return _find_path_mapped(robot, q0, q1, limits)
     c0, c1 = aspect_class(robot, np.stack([q0, q1]))
     if (c0 == 0).any() or (c1 == 0).any():
         c3, b = robot.det_factors(np.stack([q0, q1]))
@@ -223,6 +221,8 @@ def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
                                        "not decided (its aspect is not resolved at this precision)")
     if np.max(np.abs(q0)) > BIG_LIFT:
         return _from_wrapped_start(robot, q0, q1, limits)
+    if robot.joint_offset is not None or robot.joint_sign is not None:  # after the wrap: the map is applied to small values
+        return _find_path_mapped(robot, q0, q1, limits)
     if c0[0] != c1[0]:
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
@@ -242,7 +242,7 @@ def _find_path(robot: Transpressor, q_from, q_to, limits) -> PathResult:
             continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
-            which = "shortest lift" if k == 0 else f"theta{k} the other way round"
+            which = "shortest lift" if k == 0 else f"joint {k} the other way round"
             result = PathResult("certified", f"linear path ({which})", cert, "linear")
             if accept(result):
                 return result

@@ -84,8 +84,12 @@ class Plan:
         return np.array(out, dtype=float)
 
     def to_dict(self) -> dict:
-        """JSON-ready: feasibility, reason, cost and each segment with its waypoints."""
+        """JSON-ready: feasibility, reason, cost and each segment with its waypoints (joint
+        values of the robot, named by ``"convention"``)."""
+        from .. import cell
+
         return {
+            "convention": cell.convention(self.tracking.robot),
             "feasible": self.feasible,
             "reason": self.reason,
             "start_branch": self.start_branch,
@@ -286,7 +290,8 @@ def plan(
     start : ``"any"`` (every branch starting at ``s = 0``: the least-cost plan among the
         branches that reach ``s = 1`` without a change of solution if there are any, else the
         least-cost feasible plan) or a joint vector ``q0`` (6,), an IKS of the start pose (any ``2 pi`` lift;
-        the plan starts at ``q0`` as given).
+        the plan starts at ``q0`` as given). Joint vectors in and out are the robot's joint
+        values (a URDF's, with its joint map), as in :func:`~.tracking.track`.
     objective : ``"joint_distance"``: total joint-space length of the trajectory (radians).
     tracking : a :func:`~.tracking.track` result of the same robot and path to reuse;
         otherwise it is computed with ``track_options``.

@@ -143,8 +143,10 @@ class Tracking:
         return num / den if den > 0 else 0.0
 
     def to_dict(self) -> dict:
-        """The JSON shape of ``transpressor track --json``."""
+        """The JSON shape of ``transpressor track --json`` (every ``"q"`` in the robot's joint
+        values, named by ``"convention"``)."""
         return {
+            "convention": cell.convention(self.robot),
             "s": [float(v) for v in self.s],
             "branches": [
                 {
