@@ -261,3 +261,19 @@ def test_cli_track_and_plan_accept_the_urdf(robot, urdf):
     P = json.loads(out.output)
     assert P["convention"] == tr["convention"]
     assert P["segments"] and P["segments"][0]["q"][0] in first
+
+
+@pytest.mark.slow
+def test_certified_tracking_in_joint_values(robot, move):
+    """The step certificates with the map taken exactly prove what the DH tracking of the same
+    cell proves: the same steps, all but the few next to the folds (about 2 min of CPU)."""
+    tr = track(robot, move, samples=41, certify=True)
+    bare = dataclasses.replace(robot, joint_sign=None, joint_offset=None, source=None, limits=None)
+    dh = track(bare, move, samples=41, certify=True)
+    assert tr.certified_fraction == dh.certified_fraction > 0.999
+    for br in tr.branches:
+        th = robot.to_dh(br.q)
+        twin = next(b for b in dh.branches if np.array_equal(b.s, br.s)
+                    and np.abs(np.mod(b.q - th + np.pi, 2 * np.pi) - np.pi).max() <= 1e-9)
+        np.testing.assert_array_equal(br.step_certified, twin.step_certified)
+        assert br.step_certified[: len(br.step_certified) // 2].all()  # far from the folds: every step
