@@ -22,7 +22,7 @@ def test_track_json_shape(tmp_path):
     out = CliRunner().invoke(main, ["track", *ARGS, "--json", "--plot", str(tmp_path / "t.png")])
     assert out.exit_code == 0, out.output
     d = json.loads(out.stdout)
-    assert set(d) == {"s", "branches", "folds"} and len(d["branches"]) == 8 and len(d["folds"]) == 2
+    assert set(d) == {"convention", "s", "branches", "folds"} and len(d["branches"]) == 8 and len(d["folds"]) == 2
     assert all(set(b) == {"aspect", "s", "q", "start", "end", "certified"} for b in d["branches"])
     assert (tmp_path / "t.png").stat().st_size > 10_000
 

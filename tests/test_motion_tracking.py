@@ -114,7 +114,7 @@ def test_zaxis_through_the_paper_pose():
 
 def test_json_shape(t84):
     d = json.loads(json.dumps(t84.to_dict()))
-    assert set(d) == {"s", "branches", "folds"}
+    assert set(d) == {"convention", "s", "branches", "folds"} and "the DH angles theta of this arm" in d["convention"]
     assert d["s"] == sorted(d["s"])
     for b in d["branches"]:
         assert set(b) == {"aspect", "s", "q", "start", "end", "certified"}
