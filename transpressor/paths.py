@@ -230,6 +230,34 @@ def _representable_target(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     return out
 
 
+def _find_path_mapped(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits) -> PathResult:
+    """:func:`find_path` for a robot with a URDF joint map ``theta = joint_sign * q + joint_offset``.
+
+    The constructions run in DH angles on the bare arm (the map is affine: straight joint paths
+    stay straight, and ``det J`` only gains the factor ``prod(joint_sign)``); the waypoints are
+    mapped back to joint values on the lift of ``q0``, the end set to the lift ``q1 + 2 pi k``
+    itself, and that float polyline is certified again with the map taken exactly
+    (:func:`certify_path`), so the certificate is about the very waypoints returned.
+    """
+    sign = np.ones(6) if robot.joint_sign is None else np.asarray(robot.joint_sign, dtype=float)
+    offset = np.zeros(6) if robot.joint_offset is None else np.asarray(robot.joint_offset, dtype=float)
+    box = None
+    if limits is not None:
+        with np.errstate(invalid="ignore"):  # infinite bounds stay infinite
+            box = np.sort(as_limits(limits) * sign[:, None] + offset[:, None], axis=1)  # a flipped joint swaps its bounds
+    inner = _find_path(Transpressor(*robot.params), robot.to_dh(q0), robot.to_dh(q1), box)
+    if inner.status != "certified":
+        return inner
+    W = (np.asarray(inner.certificate.waypoints, dtype=float) - offset) * sign
+    W += q0 - W[0]  # rounding only (W[0] maps q0 there and back): the same shift for every waypoint
+    W[0] = q0
+    W[-1] = q1 + 2 * np.pi * np.round((W[-1] - q1) / (2 * np.pi))  # end on a lift of q_to, not near one
+    cert = certify_path(robot, W)
+    if not cert.certified:  # rounding of the map moved a waypoint onto a singularity: never hidden
+        return PathResult("not_found", f"the path found in DH angles, mapped to the joint values, is not certified: {cert.reason}")
+    return dataclasses.replace(inner, certificate=cert)
+
+
 def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
     """A certified singularity-free path from ``q_from`` to (a ``2 pi`` lift of) ``q_to``.
 
@@ -244,30 +272,30 @@ def find_path(robot: Transpressor, q_from, q_to, limits=None) -> PathResult:
 
     Parameters
     ----------
-    q_from, q_to : ``(6,)`` joint vectors (DH, radians, any lift).
-    limits : optional ``(6, 2)`` joint limits: constructions whose certified path leaves them
+    q_from, q_to : ``(6,)`` joint vectors: the robot's joint values (radians, any lift; with a
+        URDF joint map the file's, ``theta = joint_sign * q + joint_offset`` in DH angles).
+    limits : optional ``(6, 2)`` joint limits (in joint values): constructions whose certified path leaves them
         are passed over for the next (every via-``c4`` route is then tried); if all leave them,
         the first certified path is returned with ``within_limits=False`` and ``reason`` saying so.
 
     Returns
     -------
     PathResult
-        With the certificate (its ``waypoints`` start at ``q_from`` exactly and end at a
-        ``2 pi`` lift of ``q_to``: ``end = q_to + 2 pi end_turns`` per joint to within
-        :data:`~transpressor.limits.LIFT_TOL` (``1e-12`` rad), proven by exact arithmetic, and
-        ``q_to`` itself, bit for bit, on a joint with ``end_turns = 0``) and the ``method`` used.
-        The certificate is that of the returned waypoints.
+        With the certificate (its ``waypoints``, joint values like ``q_from``, start at
+        ``q_from`` exactly and end at a ``2 pi`` lift of ``q_to``: ``end = q_to + 2 pi end_turns``
+        per joint to within :data:`~transpressor.limits.LIFT_TOL` (``1e-12`` rad), proven by exact
+        arithmetic, and ``q_to`` itself, bit for bit, on a joint with ``end_turns = 0``) and the
+        ``method`` used. The certificate is that of the returned waypoints (with a joint map, the
+        map taken exactly).
 
     Raises
     ------
     ValueError
-        Bad arguments, a robot with a URDF joint map, or joint values so large that the lift
-        of ``q_to`` nearest ``q_from`` cannot be held by a float within ``LIFT_TOL`` (a lift
-        other than ``q_to`` itself needs ``|q| < 16384`` rad): the message names the joint.
+        Bad arguments, or joint values so large that the lift of ``q_to`` nearest ``q_from``
+        cannot be held by a float within ``LIFT_TOL`` (a lift other than ``q_to`` itself needs
+        ``|q| < 16384`` rad): the message names the joint.
     """
     q0, q1 = joint_vector(q_from, "q_from"), joint_vector(q_to, "q_to")
-    if robot.joint_offset is not None or robot.joint_sign is not None:
-        raise ValueError(JOINT_MAP_REFUSAL)
     near = _representable_target(q0, q1)  # equal to q1 where it is already within pi of q0
     result = _find_path(robot, q0, near, limits)
     if result.status != "certified":
@@ -305,6 +333,8 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits, hold
                                        "not decided (its aspect is not resolved at this precision)")
     if np.max(np.abs(q0)) > BIG_LIFT:
         return _from_wrapped_start(robot, q0, q1, limits)
+    if robot.joint_offset is not None or robot.joint_sign is not None:  # after the wrap: the map is applied to small values
+        return _find_path_mapped(robot, q0, q1, limits)
     if c0[0] != c1[0]:
         return PathResult("impossible", "c3 = cos(theta3) has opposite signs at the ends")
     if c0[1] != c1[1]:
@@ -329,7 +359,7 @@ def _find_path(robot: Transpressor, q0: np.ndarray, q1: np.ndarray, limits, hold
             continue
         cert = certify_path(robot, np.stack([q0, lift]))
         if cert.certified:
-            which = "shortest lift" if k == 0 else f"theta{k} the other way round"
+            which = "shortest lift" if k == 0 else f"joint {k} the other way round"
             result = PathResult("certified", f"linear path ({which})", cert, "linear")
             if accept(result):
                 return result
