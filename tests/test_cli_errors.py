@@ -171,7 +171,16 @@ def test_errors_from_deep_inside_are_one_line_unless_debugging():
     assert isinstance(CliRunner().invoke(main, ["--debug", *args]).exception, ValueError)
 
 
-def test_unexpected_exceptions_become_one_line(monkeypatch):
+def _assert_internal_error_line(text: str, exit_code: int, word: str) -> None:
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    assert exit_code == 1, text
+    assert "Traceback" not in text, text
+    assert len(lines) == 1, text
+    assert lines[0].startswith("internal error: "), text  # never formatted like a user's error
+    assert "please report" in lines[0] and "--debug" in lines[0] and word in lines[0], text
+
+
+def test_unexpected_exceptions_are_internal_errors(monkeypatch):
     import transpressor.robot as robot_mod
 
     def boom(self):
@@ -179,9 +188,45 @@ def test_unexpected_exceptions_become_one_line(monkeypatch):
 
     monkeypatch.setattr(robot_mod.Transpressor, "urdf", boom)
     res = CliRunner().invoke(main, ["urdf"])
-    _assert_one_error_line(res.output, res.exit_code, "unexpected TypeError: a bug (set TRANSPRESSOR_DEBUG=1")
+    _assert_internal_error_line(res.output, res.exit_code, "TypeError: a bug")
     res = CliRunner().invoke(main, ["--debug", "urdf"])
     assert isinstance(res.exception, TypeError)  # --debug lets it through with its traceback
+
+
+def test_a_value_error_from_inside_numpy_is_an_internal_error(monkeypatch):
+    """Reproduction (issue 20): "cannot assign slice" (a kernel's buffer bug) came out as "Error: cannot assign slice".
+
+    A ValueError that none of our checks raised (numpy's own, a compiled kernel's) is a bug."""
+    import transpressor.robot as robot_mod
+
+    def broken(self, *a, **k):
+        buf = np.empty(23)
+        buf[:] = np.ones(22)  # numpy raises "could not broadcast": not one of our checks
+
+    monkeypatch.setattr(robot_mod.Transpressor, "ik_batch", broken)
+    res = CliRunner().invoke(main, ["ik", "--xyz", "1", "1", "1"])
+    _assert_internal_error_line(res.output, res.exit_code, "ValueError: could not broadcast")
+    res = CliRunner().invoke(main, ["--debug", "ik", "--xyz", "1", "1", "1"])
+    assert isinstance(res.exception, ValueError)
+
+
+def test_a_bug_wrapped_by_a_command_is_still_an_internal_error(monkeypatch):
+    """track wraps ValueError/RuntimeError as its own errors: a LinAlgError from numpy stays a bug."""
+    import transpressor.motion as motion
+
+    def broken(*a, **k):
+        np.linalg.inv(np.zeros((2, 2)))
+
+    monkeypatch.setattr(motion, "track", broken)
+    res = CliRunner().invoke(main, ["track", "--start", "1.5", "0", "0.5", "0", "0", "0", "--end", "1.6", "0", "0.5", "0", "0", "0"])
+    _assert_internal_error_line(res.output, res.exit_code, "LinAlgError: Singular matrix")
+
+
+def test_our_own_checks_stay_user_errors():
+    # raised by a check of ours deep inside (the analytic solver refuses the pose): "Error: ...", exit 1
+    res = CliRunner().invoke(main, ["ik", "--method", "analytic", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3"])
+    assert res.exit_code == 1
+    _assert_one_error_line(res.output, res.exit_code, "neither closed-form family")
 
 
 # ----------------------------------------------------------------------------- size guards

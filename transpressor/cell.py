@@ -26,6 +26,7 @@ import numpy as np
 
 from . import dh
 from .poses import as_pose_batch
+from .validation import real_array
 
 
 def as_transform(T, name: str) -> np.ndarray | None:
@@ -46,7 +47,7 @@ def as_joint_map(offset, sign) -> tuple[np.ndarray | None, np.ndarray | None]:
         if v is None:
             out.append(None)
             continue
-        a = np.array(v, dtype=float).reshape(-1)
+        a = np.array(real_array(v, name), dtype=float).reshape(-1)
         if a.shape != (6,) or not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be 6 finite numbers, got {v!r}")
         if name == "joint_sign" and not np.all(np.abs(a) == 1.0):

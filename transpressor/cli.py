@@ -699,7 +699,7 @@ def tool_path_options(f):
             if path_file is not None:
                 if start_pose or end_pose or via_pose:
                     raise click.UsageError("give either --file or --start/--end [--arc]")
-                path = path_from_file(path_file)
+                path = path_from_file(path_file, "--file")
             else:
                 if start_pose is None or end_pose is None:
                     raise click.UsageError("give --start and --end (or --file)")

@@ -77,26 +77,74 @@ def _debug(ctx: click.Context | None) -> bool:
     return bool(ctx is not None and ctx.find_root().params.get("debug"))
 
 
+_OWN_SOURCES = tuple(str(Path(__file__).resolve().parent.parent / d) + os.sep for d in ("transpressor", "viz"))
+
+
+def is_internal(exc: BaseException) -> bool:
+    """Whether ``exc`` is a bug rather than an error the user can act on.
+
+    Our checks raise ``ValueError`` / ``RuntimeError`` / ``TypeError`` themselves, with a message
+    naming the argument: the innermost frame of their traceback is a ``raise`` line of this
+    package. The same types raised anywhere else (inside numpy, scipy, a compiled kernel's
+    ``cannot assign slice``, a ``LinAlgError``) mean an input got past validation or a
+    computation went wrong: a bug, shown as ``internal error`` (:func:`one_line_errors`).
+    Files, memory and overflow (``OSError``, ``MemoryError``, ``ArithmeticError``) are the
+    user's environment or numbers, never internal.
+    """
+    if isinstance(exc, (OSError, MemoryError, ArithmeticError, click.exceptions.Exit, click.Abort)):
+        return False
+    if isinstance(exc, click.ClickException):
+        cause = exc.__cause__
+        return cause is not None and not isinstance(cause, click.ClickException) and is_internal(cause)
+    tb = exc.__traceback__
+    if tb is None:  # constructed, never raised: our own wrapping
+        return False
+    while tb.tb_next is not None:
+        tb = tb.tb_next
+    filename = str(Path(tb.tb_frame.f_code.co_filename).resolve())
+    if not filename.startswith(_OWN_SOURCES):
+        return True
+    import linecache
+
+    return not linecache.getline(tb.tb_frame.f_code.co_filename, tb.tb_lineno).lstrip().startswith("raise")
+
+
+def internal_error(exc: BaseException) -> OneLineError:
+    """The one line of a bug: says so, asks for a report, names ``--debug`` (exit status 1)."""
+    err = OneLineError(f"{type(exc).__name__}: {describe(exc)}; this is a bug in transpressor, please report it "
+                       f"with the command (rerun with --debug, or {DEBUG_ENV}=1, for the traceback)")
+    err.show = lambda file=None: click.echo(f"internal error: {err.format_message()}", err=True)  # not "Error:": not the user's
+    return err
+
+
 @contextlib.contextmanager
 def one_line_errors(ctx: click.Context | None = None) -> Iterator[None]:
     """Turn every exception of a command into a :class:`OneLineError` (see the module docstring)."""
     try:
         yield
-    except (click.exceptions.Exit, click.Abort, OneLineError):
+    except (click.exceptions.Exit, click.Abort):
         raise
-    except click.UsageError as exc:
-        hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
-        raise OneLineError(exc.format_message() + hint, exc.exit_code) from exc
     except click.ClickException as exc:
+        if is_internal(exc):  # a bug wrapped as a user error by a command: shown as what it is
+            if _debug(ctx):
+                raise exc.__cause__ from None
+            raise internal_error(exc.__cause__) from exc
+        if isinstance(exc, OneLineError):
+            raise
+        if isinstance(exc, click.UsageError):
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            raise OneLineError(exc.format_message() + hint, exc.exit_code) from exc
         raise OneLineError(exc.format_message(), exc.exit_code) from exc
-    except (ValueError, OSError, ArithmeticError, MemoryError) as exc:  # LinAlgError is a ValueError
+    except (ValueError, OSError, ArithmeticError, MemoryError, RuntimeError, TypeError) as exc:  # LinAlgError is a ValueError
         if _debug(ctx) or (isinstance(exc, OSError) and exc.errno == errno.EPIPE):
             raise  # a closed pipe (`transpressor urdf | head`): click ends quietly, as it should
+        if is_internal(exc):
+            raise internal_error(exc) from exc
         raise OneLineError(describe(exc)) from exc
-    except Exception as exc:  # a bug: still one line, with the way to get the traceback
+    except Exception as exc:  # a bug: one line that says so, with the way to get the traceback
         if _debug(ctx):
             raise
-        raise OneLineError(f"unexpected {type(exc).__name__}: {describe(exc)} (set {DEBUG_ENV}=1 for the traceback)") from exc
+        raise internal_error(exc) from exc
 
 
 class OneLineGroup(click.Group):
@@ -209,35 +257,16 @@ def output_dir(ctx: click.Context, param: click.Parameter, value):
 
 # ----------------------------------------------------------------------------- pose files
 def load_pose_file(path: Path, option: str = "--file") -> np.ndarray:
-    """Poses ``(N, 4, 4)`` from ``.npy`` (``(N, 4, 4)``, ``(4, 4)``, ``(N, 16)``, ``(16,)``) or
-    text (16 numbers per line, the pose row by row; ``#`` comments). Not yet validated as
-    poses. Raises :class:`OneLineError` naming ``option`` and the file.
+    """Poses ``(N, 4, 4)`` from a file, in the dtype they were saved with (not yet validated as
+    poses): :func:`transpressor.validation.pose_file`, the loader of the API too. Raises
+    :class:`OneLineError` (exit 2) naming ``option`` and the file.
     """
-    path = Path(path)
-    where = f"{option} {path}"
+    from .validation import pose_file
+
     try:
-        if path.suffix.lower() == ".npy":
-            arr = np.load(path, allow_pickle=False)
-        else:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # loadtxt warns on an empty file: an error below instead
-                arr = np.loadtxt(path, ndmin=2, comments="#")
-    except (ValueError, OSError, EOFError) as exc:
-        kind = ".npy file" if path.suffix.lower() == ".npy" else "text file of 16 numbers per line"
-        raise OneLineError(f"{where}: cannot read it as a {kind} ({describe(exc)})", exit_code=2) from exc
-    if not isinstance(arr, np.ndarray) or arr.dtype.kind not in "iuf":
-        raise OneLineError(f"{where}: holds {getattr(arr, 'dtype', type(arr).__name__)} data, not numbers", exit_code=2)
-    if arr.size == 0:
-        raise OneLineError(f"{where}: holds no poses", exit_code=2)
-    if arr.shape in ((4, 4), (16,)):
-        arr = arr.reshape(1, 4, 4)
-    elif arr.ndim == 2 and arr.shape[1] == 16:
-        arr = arr.reshape(-1, 4, 4)
-    elif not (arr.ndim == 3 and arr.shape[1:] == (4, 4)):
-        want = "16 numbers per line (a 4x4 pose row by row)" if path.suffix.lower() != ".npy" else "shape (N, 4, 4), (4, 4), (N, 16) or (16,)"
-        got = f"{arr.shape[-1]} per line" if path.suffix.lower() != ".npy" else f"shape {arr.shape}"
-        raise OneLineError(f"{where}: expected {want}, got {got}", exit_code=2)
-    return arr.astype(float)
+        return pose_file(path, option)
+    except ValueError as exc:
+        raise OneLineError(str(exc), exit_code=2) from exc
 
 
 # ----------------------------------------------------------------------------- work estimates

@@ -27,9 +27,12 @@ def as_limits(limits, name: str = "limits") -> np.ndarray:
     """Validate joint limits: ``(6, 2)`` rows ``[lower, upper]`` with ``lower <= upper``, no NaN.
 
     Infinite bounds are allowed (a continuous joint); they cannot be lifted (see :func:`lifts`).
-    Returns a read-only float copy.
+    Returns a read-only float copy. The dtype rule of every entry point
+    (:func:`transpressor.validation.real_array`): real numbers only, no bool, complex or strings.
     """
-    arr = np.array(limits, dtype=float)
+    from .validation import real_array
+
+    arr = np.array(real_array(limits, name), dtype=float)
     if arr.shape != (6, 2):
         raise ValueError(f"{name} must have shape (6, 2) (lower, upper per joint), got {np.shape(limits)}")
     if np.isnan(arr).any():

@@ -22,6 +22,14 @@ the float32 numbers given they agree only to float32 accuracy (about ``1e-6`` re
 the input itself does. Half precision (float16, ``eps = 1e-3``) is refused: no useful pose
 fits in it.
 
+Dtype rule (the same for every entry point, API and CLI): real integers and floats are accepted
+and converted to float64; ``bool``, complex (the imaginary part would be dropped), object,
+string, structured and masked arrays are refused with a message naming the argument. Files of
+poses (:func:`pose_file`, used by ``--file`` of every command and by
+:func:`transpressor.motion.path_from_file`) keep the dtype they were saved with, so a float32
+``.npy`` gets the float32 tolerance above and a float16 one is refused, exactly as the same
+array passed to the API.
+
 Leading names: the ``name`` argument of each function is the name the *caller* knows (a
 parameter such as ``"Ts"``, or a CLI option such as ``"--matrix"``); every message starts
 with it.
@@ -65,6 +73,18 @@ def real_array(x, name: str) -> np.ndarray:
     if kind not in "iuf":
         raise ValueError(f"{name} has non-numeric dtype {arr.dtype}")
     return arr.astype(np.float64, copy=False)
+
+
+def real_scalar(x, name: str) -> float:
+    """One finite real number as a Python float, by the dtype rule of :func:`real_array`
+    (``bool``, complex and strings refused)."""
+    arr = real_array(x, name)
+    if arr.ndim != 0 and arr.shape != (1,):
+        raise ValueError(f"{name} must be one number, got shape {arr.shape}")
+    v = float(arr.reshape(-1)[0])
+    if not np.isfinite(v):
+        raise ValueError(f"{name} must be finite, got {v}")
+    return v
 
 
 def _finite(arr: np.ndarray, name: str) -> None:
@@ -276,3 +296,53 @@ def index_pair(pair, n: int, name: str = "path") -> tuple[int, int]:
     if not (0 <= i < n and 0 <= j < n):
         raise ValueError(f"{name} ({i}, {j}) is out of range: solution indices are 0..{n - 1}")
     return i, j
+
+
+def pose_file(path, name: str = "--file") -> np.ndarray:
+    """The poses stored in ``path``, not yet validated as poses, in the dtype they were saved with.
+
+    ``.npy`` (``(N, 4, 4)``, ``(4, 4)``, ``(N, 16)`` or ``(16,)``, no pickles) or text (16 numbers
+    per line, the pose row by row; ``#`` comments). Returns ``(N, 4, 4)``; pass it to
+    :func:`pose_batch`, which applies the tolerance of that dtype (a float32 file is treated
+    exactly like the same float32 array given to the API).
+
+    Raises
+    ------
+    ValueError
+        Naming ``name`` and the file: unreadable, not numbers (bool, complex, object, strings,
+        records: by the dtype rule of :func:`real_array`), empty, or of another shape.
+    """
+    import warnings
+    from pathlib import Path
+
+    path = Path(path)
+    where = f"{name} {path}"
+    is_npy = path.suffix.lower() == ".npy"
+    try:
+        if is_npy:
+            arr = np.load(path, allow_pickle=False)
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # loadtxt warns on an empty file: an error below instead
+                arr = np.loadtxt(path, ndmin=2, comments="#")
+    except (ValueError, OSError, EOFError, UnicodeDecodeError) as exc:
+        kind = ".npy file" if is_npy else "text file of 16 numbers per line"
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else " ".join(str(exc).split())
+        raise ValueError(f"{where}: cannot read it as a {kind} ({reason or type(exc).__name__})") from None
+    if not isinstance(arr, np.ndarray):  # an .npz archive
+        raise ValueError(f"{where}: is an .npz archive, not an .npy array")
+    try:
+        real_array(arr, where)
+    except ValueError as exc:
+        raise ValueError(f"{exc} (the file must hold real numbers)") from None
+    if arr.size == 0:
+        raise ValueError(f"{where}: holds no poses")
+    if arr.shape in ((4, 4), (16,)):
+        arr = arr.reshape(1, 4, 4)
+    elif arr.ndim == 2 and arr.shape[1] == 16:
+        arr = arr.reshape(-1, 4, 4)
+    elif not (arr.ndim == 3 and arr.shape[1:] == (4, 4)):
+        want = "shape (N, 4, 4), (4, 4), (N, 16) or (16,)" if is_npy else "16 numbers per line (a 4x4 pose row by row)"
+        got = f"shape {arr.shape}" if is_npy else f"{arr.shape[-1]} per line"
+        raise ValueError(f"{where}: expected {want}, got {got}")
+    return arr

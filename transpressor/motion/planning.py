@@ -330,7 +330,9 @@ def plan(
         reasons = "; ".join(f"from branch {p.start_branch}: {p.reason}" for p in plans)
         best = max(plans, key=lambda p: p.segments[-1].s[-1] if p.segments else 0.0)
         return Plan(False, f"infeasible from every start: {reasons}", best.segments, best.start_branch, T)
-    q0 = np.asarray(start, dtype=float)
+    from ..validation import real_array
+
+    q0 = real_array(start, "start")  # the dtype rule of every entry point: no bool, complex, strings
     if q0.shape != (6,) or not np.all(np.isfinite(q0)):
         raise ValueError(f"start must be 'any' or a finite joint vector of shape (6,), got shape {q0.shape}")
     for i in starts:

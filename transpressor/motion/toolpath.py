@@ -26,17 +26,18 @@ from flint import arb, arb_mat
 from scipy.spatial.transform import Rotation
 
 from ..poses import as_pose_batch
+from ..validation import pose_batch, pose_file, real_array
 
 
 def _as_s(s) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(s, dtype=float))
+    arr = np.atleast_1d(real_array(s, "s"))  # the dtype rule of every entry point: no bool, complex, strings
     if arr.ndim != 1 or not np.all(np.isfinite(arr)) or (arr < 0).any() or (arr > 1).any():
         raise ValueError(f"s must be finite path parameters in [0, 1], got {s!r}")
     return arr
 
 
 def _one_pose(T, name: str) -> np.ndarray:
-    if np.shape(T) != (4, 4):
+    if real_array(T, name).shape != (4, 4):
         raise ValueError(f"{name} must be a (4, 4) pose, got shape {np.shape(T)}")
     return as_pose_batch(T, name)[0][0]
 
@@ -225,23 +226,31 @@ class Polyline(ToolPath):
     """Linear moves through waypoint poses ``(m, 4, 4)``, ``m >= 2``; waypoint ``k`` at ``s = k/(m-1)``."""
 
     def __init__(self, Ts):
-        arr = np.asarray(Ts, dtype=float)
-        if arr.ndim != 3 or arr.shape[1:] != (4, 4) or len(arr) < 2:
-            raise ValueError(f"Ts must have shape (m >= 2, 4, 4), got {np.shape(Ts)}")
-        self.Ts, _ = as_pose_batch(arr, "Ts")
+        self.Ts, _ = self._waypoints(Ts, "Ts")
         m = len(self.Ts)
         knots = np.linspace(0.0, 1.0, m)
         self.segments = [(float(knots[k]), float(knots[k + 1]), _LinearPrimitive(self.Ts[k], self.Ts[k + 1])) for k in range(m - 1)]
 
+    @staticmethod
+    def _waypoints(Ts, name: str):
+        """The validation layer's poses (its dtype rule and the tolerance of the input's dtype), ``m >= 2``."""
+        arr = real_array(Ts, name)
+        if arr.ndim != 3 or arr.shape[1:] != (4, 4) or len(arr) < 2:
+            raise ValueError(f"{name} must have shape (m >= 2, 4, 4), got {arr.shape}")
+        return pose_batch(Ts, name, allow_single=False)
 
-def path_from_file(path) -> Polyline:
-    """A :class:`Polyline` from ``(N, 4, 4)`` (or ``(N, 16)``) ``.npy``, or text with 16 numbers per line (row-major)."""
+
+def path_from_file(path, name: str = "path") -> Polyline:
+    """A :class:`Polyline` from ``(N, 4, 4)`` (or ``(N, 16)``) ``.npy``, or text with 16 numbers per line (row-major).
+
+    Read by :func:`transpressor.validation.pose_file` (the loader of every ``--file``): the
+    same dtype rule and tolerances as poses given to the API; errors name ``name`` and the file.
+    """
     p = Path(path)
-    arr = np.load(p) if p.suffix == ".npy" else np.loadtxt(p, ndmin=2)
-    arr = np.asarray(arr, dtype=float)
-    if arr.size % 16 or arr.size < 32:
-        raise ValueError(f"{p}: need at least 2 poses of 16 numbers each, got {arr.size} numbers")
-    return Polyline(arr.reshape(-1, 4, 4))
+    arr = pose_file(p, name)
+    if len(arr) < 2:
+        raise ValueError(f"{name} {p}: a path needs at least 2 waypoint poses, got {len(arr)}")
+    return Polyline(Polyline._waypoints(arr, f"{name} {p}: pose")[0])
 
 
 class FlangePath(ToolPath):

@@ -47,6 +47,7 @@ MATCH_TOL = 1e-6  # rad: a Newton point and an exact IKS this close are one solu
 CONVERGED = 1e-11  # pose residual of an accepted corrector point
 FOLD_TOL = 1e-9
 MAX_SAMPLES = 20000
+MIN_MAX_STEP = 1e-4  # rad: 100 x MATCH_TOL; finer steps cannot be told from the matching tolerance
 TWO_PI = 2 * np.pi
 
 
@@ -188,7 +189,9 @@ def default_limits() -> np.ndarray:
 def _check_limits(limits) -> np.ndarray:
     if limits is None:
         return default_limits()
-    lim = np.array(limits, dtype=float)
+    from ..validation import real_array
+
+    lim = np.array(real_array(limits, "limits"), dtype=float)  # the dtype rule of every entry point
     if lim.shape == (2,):
         lim = np.tile(lim, (6, 1))
     if lim.shape != (6, 2) or not np.all(np.isfinite(lim)) or (lim[:, 0] >= lim[:, 1]).any():
@@ -326,6 +329,7 @@ def track(
     certify: bool = True,
     fold_tol: float = FOLD_TOL,
     max_samples: int = MAX_SAMPLES,
+    progress=None,
 ) -> Tracking:
     """Every IKS branch along ``path``.
 
@@ -343,16 +347,32 @@ def track(
         every step is ``sampled``.
     fold_tol : length of the ``s`` bracket that locates a fold or a joint-limit exit.
     max_samples : refuse (``RuntimeError``) to refine beyond this many global samples.
+    progress : optional ``progress(stage, done, total)``, called as the work advances:
+        ``("tracking", s, 1.0)`` with the path parameter reached, then
+        ``("certifying", steps_done, steps)``.
+
+    Bounds (``ValueError`` with the reason): ``2 <= samples <= max_samples`` and
+    ``max_step >=`` :data:`MIN_MAX_STEP`, so the work is bounded by ``max_samples`` global
+    samples whatever the input.
     """
     from .. import paths
 
     if not isinstance(path, ToolPath):
         raise ValueError(f"path must be a ToolPath, got {type(path).__name__}")
     robot, path = reduce_to_flange(robot, path)  # a cell's TCP path, as its flange sees it
+    from ..validation import real_scalar
+
+    max_step = real_scalar(max_step, "max_step")
     if int(samples) < 2:
         raise ValueError(f"samples must be >= 2, got {samples}")
-    if not (max_step > 0 and np.isfinite(max_step)):
+    if int(samples) > int(max_samples):
+        raise ValueError(f"samples = {int(samples)} is more than max_samples = {int(max_samples)}, the most the tracker refines to; "
+                         "use fewer samples (the tracker refines where needed)")
+    if not max_step > 0:
         raise ValueError(f"max_step must be a positive number, got {max_step}")
+    if max_step < MIN_MAX_STEP:
+        raise ValueError(f"max_step = {max_step:g} rad is below {MIN_MAX_STEP:g} rad, 100 times the {MATCH_TOL:g} rad to which "
+                         "samples are matched: a finer step cannot be resolved (and would need millions of samples)")
     if not (0 < fold_tol < 1e-3):
         raise ValueError(f"fold_tol must be in (0, 1e-3), got {fold_tol}")
     lim = _check_limits(limits if limits is not None else robot.limits)  # default: the robot's, else +-2 pi
@@ -456,6 +476,8 @@ def track(
         global_s.append(b)
         counts.append(len(EB))
         a = b
+        if progress is not None:
+            progress("tracking", a, 1.0)
     for t in active:
         if t["piece"] is not None:
             branches[t["piece"]].end = "path_end"
@@ -466,8 +488,15 @@ def track(
         br.step_certified = np.zeros(max(len(br.s) - 1, 0), dtype=bool)
         br.step_notes = ["not certified (certify=False)"] * len(br.step_certified)
     if certify:
+        total, done = sum(max(len(br.s) - 1, 0) for br in branches), 0
+
+        def tick():
+            nonlocal done
+            done += 1
+            progress("certifying", done, total)
+
         for br in branches:
-            _certify_branch(robot, path, br, paths)
+            _certify_branch(robot, path, br, paths, tick if progress is not None else None)
     return Tracking(np.array(global_s), branches, folds, np.array(counts), robot, path, lim)
 
 
@@ -511,7 +540,7 @@ def _pair_fold(branches, folds, ended, born, a, b, q_end, q_born):
                 folds.append(Fold(0.5 * (a + b), (i, j), kind, (a, b)))
 
 
-def _certify_branch(robot: Transpressor, path: ToolPath, br: Branch, paths_mod) -> None:
+def _certify_branch(robot: Transpressor, path: ToolPath, br: Branch, paths_mod, tick=None) -> None:
     """Step certificates of one branch: the box chain per step, and ``certify_path`` on its joint polyline."""
     from .stepcert import certify_step
 
@@ -524,6 +553,8 @@ def _certify_branch(robot: Transpressor, path: ToolPath, br: Branch, paths_mod) 
         c = certify_step(robot, path, float(br.s[k]), float(br.s[k + 1]), br.q[k], br.q[k + 1])
         ok[k] = c.certified
         notes[k] = "" if c.certified else f"sampled: {c.reason}"
+        if tick is not None:
+            tick()
     whole = paths_mod.certify_path(robot, br.q)
     if not whole.certified:
         for k in np.flatnonzero(ok):
