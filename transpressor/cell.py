@@ -29,6 +29,9 @@ from .poses import as_pose_batch
 from .validation import real_array
 
 
+MAX_TRANSLATION = 1e3  # = robot.MAX_REACH (not imported: robot imports this module)
+
+
 def as_transform(T, name: str) -> np.ndarray | None:
     """``None`` or a fixed rigid transform validated like a pose (rotation projected onto SO(3)), read-only."""
     if T is None:
@@ -36,6 +39,12 @@ def as_transform(T, name: str) -> np.ndarray | None:
     if np.shape(T) != (4, 4):
         raise ValueError(f"{name} must be a 4x4 homogeneous transform, got shape {np.shape(T)}")
     out = as_pose_batch(T, name)[0][0]
+    dist = float(np.abs(out[:3, 3]).max())  # max-norm: no overflow of a sum of squares
+    if dist > MAX_TRANSLATION:
+        # the cell's reduction to the flange (L X Rr) would cancel digits of the target pose,
+        # and the solver's tolerances are absolute: the same bound as the arm's size (robot.MAX_REACH)
+        raise ValueError(f"{name} is {dist:g} from its frame's origin (largest coordinate), more than {MAX_TRANSLATION:g}: "
+                         "pick a length unit that makes the cell of size O(1)")
     out.flags.writeable = False
     return out
 

@@ -50,8 +50,8 @@ def cell_options(f):
     @click.option("--urdf", "urdf_file", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
                   help="Your robot: a URDF of the Transpressor family (refused with the reason otherwise).")
     @click.option("--tip", "tip_link", default=None, metavar="LINK", help="With --urdf: the chain's end link (default: the leaf below 6 joints).")
-    @click.option("--tool", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="TCP in the flange frame (rpy in rad).")
-    @click.option("--base", type=float, nargs=6, default=None, metavar="X Y Z R P Y", help="Robot base in the world (rpy in rad).")
+    @click.option("--tool", type=FINITE, nargs=6, default=None, metavar="X Y Z R P Y", help="TCP in the flange frame (rpy in rad).")
+    @click.option("--base", type=FINITE, nargs=6, default=None, metavar="X Y Z R P Y", help="Robot base in the world (rpy in rad).")
     @functools.wraps(f)
     def wrapper(robot, urdf_file, tip_link, tool, base, **kw):
         import dataclasses
@@ -70,7 +70,8 @@ def cell_options(f):
             elif T_tool is not None or T_base is not None:
                 robot = dataclasses.replace(robot, tool=T_tool, base=T_base)
         except ValueError as exc:
-            raise click.BadParameter(str(exc), param_hint="--urdf" if urdf_file else "--tool/--base") from exc
+            hint = "--urdf" if urdf_file else "--tool" if str(exc).startswith("tool") else "--base" if str(exc).startswith("base") else "--tool/--base"
+            raise click.BadParameter(str(exc), param_hint=hint) from exc
         return f(robot=robot, **kw)
 
     return wrapper
@@ -306,6 +307,28 @@ def ik(robot: Transpressor, poses: np.ndarray, method: str, n_samples: int, as_j
         click.echo(res.table(robot.det_jacobian(res.q) if res.count else None))
 
 
+def _given_pose_option() -> str:
+    """The option the target pose came from (for messages)."""
+    params = click.get_current_context().params
+    for key, opt in (("xyz", "--xyz"), ("matrix", "--matrix"), ("pose_file", "--file"), ("paper_pez", "--paper-pose")):
+        if params.get(key) is not None:
+            return opt
+    return "--paper-pose"
+
+
+VIEW_MAX_DISTANCE = 1e3  # in arm sizes: meshcat draws in float32, and a farther target is a dot in an empty scene
+
+
+def _check_drawable(robot: Transpressor, T: np.ndarray) -> None:
+    """Refuse a target the viewer cannot draw (its coordinates overflow float32 or dwarf the arm)."""
+    size = robot.a2 + robot.d4 + robot.a5 + abs(robot.d1)
+    bound = VIEW_MAX_DISTANCE * size + (0.0 if robot.base is None else float(np.abs(robot.base[:3, 3]).max()))
+    dist = float(np.abs(T[:3, 3]).max())  # max-norm: no overflow of a sum of squares
+    if dist > bound:
+        raise click.BadParameter(f"the target is {dist:g} from the origin, more than {VIEW_MAX_DISTANCE:g} arm sizes "
+                                 f"({bound:g}): nothing to show", param_hint=_given_pose_option())
+
+
 @main.command()
 @robot_options
 @cell_options
@@ -335,6 +358,7 @@ def view(
     if pose_index >= len(poses):
         raise click.BadParameter(f"{pose_index} is out of range: there are {len(poses)} pose(s), 0..{len(poses) - 1}", param_hint="--index")
     T = poses[pose_index]
+    _check_drawable(robot, T)
     if len(poses) > 1:
         click.echo(f"showing pose {pose_index} of {len(poses)} (0..{len(poses) - 1}; --index K shows another)")
     if path_ij:  # checked before a meshcat server starts
@@ -450,6 +474,9 @@ def _check_map(robot, at_xyz, rpy, family, extent, resolution, workers, yes, **_
         raise click.UsageError("give --rpy or --family, not both")
     if extent is not None and not (extent[0] < extent[1] and extent[2] < extent[3]):
         raise click.BadParameter(f"need U_LO < U_HI and V_LO < V_HI, got {' '.join(f'{x:g}' for x in extent)}", param_hint="--extent")
+    if extent is not None and not all(math.isfinite(hi - lo) for lo, hi in (extent[:2], extent[2:])):
+        # the grid's spacing (hi - lo) / (n - 1) would overflow to inf and the poses to NaN
+        raise click.BadParameter(f"the window {' '.join(f'{x:g}' for x in extent)} is wider than the largest float", param_hint="--extent")
     n_u, n_v = (2 * resolution + 1, resolution) if at_xyz is not None else (resolution, resolution)
     # Per pose: its count and flag, their concatenation, the RGB float image and the plot's
     # copies, and for vertical z_E the closed-form law over all poses (about 200 bytes); plus
@@ -503,8 +530,8 @@ def _check_sweep(grid_n, a2_range, a5_range, poses, workers, yes, **_) -> None:
     from .robot import MAX_REACH
 
     for opt, (lo, hi) in (("--a2-range", a2_range), ("--a5-range", a5_range)):
-        if not 0 < lo <= hi:
-            raise click.BadParameter(f"need 0 < FROM <= TO, got {lo:g} {hi:g}", param_hint=opt)
+        if not 0 < lo < hi:  # FROM = TO is no range: its heat map has no width
+            raise click.BadParameter(f"need 0 < FROM < TO, got {lo:g} {hi:g}", param_hint=opt)
     if a2_range[1] + 1.0 + a5_range[1] > MAX_REACH:  # d4 = 1
         raise click.BadParameter(f"designs up to a2/d4 = {a2_range[1]:g}, a5/d4 = {a5_range[1]:g} exceed the reach bound {MAX_REACH:g}", param_hint="--a2-range/--a5-range")
     designs = grid_n * grid_n
@@ -716,15 +743,111 @@ def tool_path_options(f):
     return wrapper
 
 
+# Work of track/plan, measured on the paper's robot (a 0.6-long line, 130 samples, 1132 branch
+# steps): about 17 ms per global sample (exact IK, RK4 predictor and Newton corrector for every
+# IKS) and 26 ms per certified branch step (box chain, Krawczyk tests in arb). An interactive
+# command: refused above TRACK_MAX_SECONDS without --yes.
+TRACK_SAMPLE_SECONDS = 0.017
+TRACK_CERT_STEP_SECONDS = 0.026
+TRACK_MAX_SECONDS = 120.0
+TRACK_FOLD_SAMPLES = 32  # bisection of a count change down to fold_tol = 1e-9 (log2(1e-2 / 1e-9) ~ 23, with slack)
+
+
+def estimate_track(robot: Transpressor, path, samples: int, max_step: float) -> tuple[int, int]:
+    """``(global samples, branch steps)`` a track is expected to need, from the exact IK on its
+    initial grid: between two samples, the largest joint motion of any IKS (to its nearest IKS at
+    the next sample) over ``max_step`` halvings, plus a bisection where the count changes.
+
+    A lower estimate in general (the tracker also refines where IKS come close), but it sees the
+    ones that matter: a tiny ``max_step`` and paths where joints sweep fast (near the z1 axis).
+    """
+    from .motion.tracking import MAX_SAMPLES
+
+    s = np.linspace(0.0, 1.0, int(samples))
+    res = robot.ik_batch(path.poses(s), method="exact")
+    total, steps = 0.0, 0.0
+    for a, b in zip(res[:-1], res[1:]):
+        need = 1.0
+        if a.infinite or b.infinite or a.count != b.count:
+            need += TRACK_FOLD_SAMPLES
+        if a.count and b.count:
+            d = np.abs(np.mod(a.q[:, None, :] - b.q[None, :, :] + np.pi, 2 * np.pi) - np.pi).max(axis=2)
+            need = max(need, float(np.ceil(d.min(axis=1).max() / max_step)))
+        total += need
+        steps += need * max(a.count, b.count)
+        if total > 10 * MAX_SAMPLES:
+            break  # far beyond what the tracker allows: enough to refuse
+    return int(total) + 1, int(steps)
+
+
+def _check_track(robot, path, samples: int, max_step: float, certify: bool, yes: bool) -> None:
+    """Refuse impossible bounds (naming the option) and, unless ``yes``, a track estimated long."""
+    from .motion.tracking import MAX_SAMPLES, MIN_MAX_STEP
+
+    if samples > MAX_SAMPLES:
+        raise click.BadParameter(f"{samples} is more than {MAX_SAMPLES}, the most samples the tracker refines to "
+                                 "(it adds samples where needed)", param_hint="--samples")
+    if max_step < MIN_MAX_STEP:
+        raise click.BadParameter(f"{max_step:g} rad is below {MIN_MAX_STEP:g} rad: finer than the tracker can match "
+                                 "samples (1e-6 rad), and it would need millions of samples", param_hint="--max-step")
+    if yes:
+        return
+    n, steps = estimate_track(robot, path, samples, max_step)
+    if n > MAX_SAMPLES:
+        raise OneLineError(f"the path needs about {n:,} samples at --max-step {max_step:g}, more than the tracker's "
+                           f"{MAX_SAMPLES:,}: raise --max-step (or pass --yes to try)", exit_code=2)
+    seconds = n * TRACK_SAMPLE_SECONDS + (steps * TRACK_CERT_STEP_SECONDS if certify else 0.0)
+    check_size(f"tracking with about {n:,} samples and {steps:,} branch steps{' to certify' if certify else ''}",
+               seconds, 3000.0 * steps + 1e6, False, "--samples, raise --max-step, or use --no-certify",
+               max_seconds=TRACK_MAX_SECONDS)
+
+
+def _track_progress(enabled: bool):
+    """A ``progress(stage, done, total)`` for :func:`transpressor.motion.track` drawing tqdm bars
+    on stderr, or ``None``: only on a terminal (never when stderr is piped, or with --json)."""
+    import sys
+
+    if not enabled or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    bars: dict = {}
+
+    def progress(stage: str, done: float, total: float) -> None:
+        for other in [k for k in bars if k != stage]:
+            bars.pop(other).close()
+        if stage not in bars:
+            fmt = "{l_bar}{bar}| s = {n:.3f}" if stage == "tracking" else None
+            bars[stage] = tqdm(total=total, desc=stage, file=sys.stderr, leave=False, bar_format=fmt,
+                               unit="" if stage == "tracking" else "step")
+        bar = bars[stage]
+        bar.n = done
+        bar.refresh()
+        if done >= total:
+            bars.pop(stage).close()
+
+    return progress
+
+
 def tracking_options(f):
-    """``--samples --max-step --no-certify``; passed on as ``track_options``."""
+    """``--samples --max-step --no-certify --yes``; passed on as ``track_options``.
+
+    Checks the bounds and the estimated work before tracking (:func:`_check_track`), and adds
+    a progress display (:func:`_track_progress`) unless ``--json``.
+    """
 
     @click.option("--samples", type=click.IntRange(min=2), default=101, show_default=True, help="Initial samples of s (refined adaptively).")
     @click.option("--max-step", type=FINITE, default=0.05, show_default=True, help="Largest joint motion (rad) between samples of a branch.")
     @click.option("--no-certify", is_flag=True, help="Skip the step certificates (every step is then 'sampled').")
+    @click.option("--yes", is_flag=True, help="Run even when the estimated time is large.")
     @functools.wraps(f)
-    def wrapper(samples, max_step, no_certify, **kw):
-        return f(track_options={"samples": samples, "max_step": max_step, "certify": not no_certify}, **kw)
+    def wrapper(samples, max_step, no_certify, yes, **kw):
+        if max_step <= 0:
+            raise click.BadParameter(f"{max_step:g} is not a positive number of radians", param_hint="--max-step")
+        _check_track(kw["robot"], kw["path"], samples, max_step, not no_certify, yes)
+        opts = {"samples": samples, "max_step": max_step, "certify": not no_certify,
+                "progress": _track_progress(not kw.get("as_json"))}
+        return f(track_options=opts, **kw)
 
     return wrapper
 

@@ -293,15 +293,15 @@ def format_bytes(b: float) -> str:
     return f"{b / 1e3:.3g} kB"
 
 
-def check_size(what: str, seconds: float, nbytes: float, yes: bool, reduce: str) -> None:
-    """Refuse a job estimated above :data:`MAX_SECONDS` on one core or :func:`memory_limit`
-    unless ``yes``; the message states the estimate and what to reduce."""
+def check_size(what: str, seconds: float, nbytes: float, yes: bool, reduce: str, max_seconds: float = MAX_SECONDS) -> None:
+    """Refuse a job estimated above ``max_seconds`` (:data:`MAX_SECONDS`) on one core or
+    :func:`memory_limit` unless ``yes``; the message states the estimate and what to reduce."""
     limit = memory_limit()
-    if yes or (seconds <= MAX_SECONDS and nbytes <= limit):
+    if yes or (seconds <= max_seconds and nbytes <= limit):
         return
     raise OneLineError(
         f"{what}: estimated {format_seconds(seconds)} on one core and {format_bytes(nbytes)} of memory, over the "
-        f"limits without --yes ({format_seconds(MAX_SECONDS)}, {format_bytes(limit)}); reduce {reduce} or pass --yes",
+        f"limits without --yes ({format_seconds(max_seconds)}, {format_bytes(limit)}); reduce {reduce} or pass --yes",
         exit_code=2,
     )
 

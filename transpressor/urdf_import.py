@@ -114,6 +114,19 @@ def pinocchio_xml(src: UrdfSource) -> str:
 
 
 # ----------------------------------------------------------------- reading the chain
+def _check_xml(text: str, where: str) -> None:
+    """Refuse text that is not XML with a ``<robot>`` root, naming the line and the problem
+    (yourdfpy only logs those and fails later on ``None``)."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        line, col = exc.position
+        what = str(exc).split(":")[0]  # "syntax error", "not well-formed (invalid token)", "no element found"
+        raise ValueError(f"{where} is not valid URDF/XML: {what} at line {line}, column {col + 1}") from None
+    if root.tag != "robot":
+        raise ValueError(f"{where} is not a URDF: its root element is <{root.tag}>, a URDF's is <robot>")
+
+
 def _load(urdf):
     import yourdfpy
 
@@ -122,11 +135,19 @@ def _load(urdf):
         path = Path(urdf)
         if not path.is_file():
             raise ValueError(f"urdf must be URDF text or the path of a file, got {urdf!r}")
-        text = path.read_text()
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path} is not a URDF: not a text file ({exc.reason} at byte {exc.start})") from None
+    where = "the URDF text" if text is urdf else str(urdf)
+    _check_xml(text, where)
     try:
         robot = yourdfpy.URDF.load(io.BytesIO(text.encode()), build_scene_graph=False, load_meshes=False)
     except Exception as exc:  # yourdfpy raises lxml and its own errors
-        raise ValueError(f"cannot read the URDF: {exc}") from exc
+        what = f"an element lacks the attribute {exc}" if isinstance(exc, KeyError) else " ".join(str(exc).split())
+        raise ValueError(f"cannot read {where} as URDF: {what or type(exc).__name__}") from exc
+    if robot is None or getattr(robot, "robot", None) is None:  # yourdfpy logs some errors and returns nothing
+        raise ValueError(f"cannot read {where} as URDF: yourdfpy found no robot in it")
     return robot, text, None if text is urdf else str(Path(urdf).resolve().parent)
 
 
