@@ -788,7 +788,7 @@ def _check_track(robot, path, samples: int, max_step: float, certify: bool, yes:
         raise click.BadParameter(f"{samples} is more than {MAX_SAMPLES}, the most samples the tracker refines to "
                                  "(it adds samples where needed)", param_hint="--samples")
     if max_step < MIN_MAX_STEP:
-        raise click.BadParameter(f"{max_step:g} rad is below {MIN_MAX_STEP:g} rad: finer than the tracker can match "
+        raise click.BadParameter(f"{max_step!r} rad is below {MIN_MAX_STEP:g} rad: finer than the tracker can match "
                                  "samples (1e-6 rad), and it would need millions of samples", param_hint="--max-step")
     if yes:
         return

@@ -371,7 +371,7 @@ def track(
     if not max_step > 0:
         raise ValueError(f"max_step must be a positive number, got {max_step}")
     if max_step < MIN_MAX_STEP:
-        raise ValueError(f"max_step = {max_step:g} rad is below {MIN_MAX_STEP:g} rad, 100 times the {MATCH_TOL:g} rad to which "
+        raise ValueError(f"max_step = {max_step!r} rad is below {MIN_MAX_STEP:g} rad, 100 times the {MATCH_TOL:g} rad to which "
                          "samples are matched: a finer step cannot be resolved (and would need millions of samples)")
     if not (0 < fold_tol < 1e-3):
         raise ValueError(f"fold_tol must be in (0, 1e-3), got {fold_tol}")
