@@ -46,67 +46,76 @@ NOT_ROTATION = ["1"] * 12 + ["0", "0", "0", "1"]
 # (arguments, a word the one line must contain: the option or the file at fault)
 CASES = [
     # pose files
-    (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt"),
-    (["ik", "--file", "{d}/empty.txt"], "holds no poses"),
-    (["ik", "--file", "{d}/empty.npy"], "holds no poses"),
-    (["ik", "--file", "{d}/short.txt"], "16 numbers per line"),
-    (["ik", "--file", "{d}/ragged.txt"], "--file {d}/ragged.txt"),
+    (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt: cannot read it as a text file"),
+    (["ik", "--file", "{d}/empty.txt"], "--file {d}/empty.txt: holds no poses"),
+    (["ik", "--file", "{d}/empty.npy"], "--file {d}/empty.npy: holds no poses"),
+    (["ik", "--file", "{d}/short.txt"], "--file {d}/short.txt: expected 16 numbers per line"),
+    (["ik", "--file", "{d}/ragged.txt"], "--file {d}/ragged.txt: cannot read it as a text file"),
     (["ik", "--file", "{d}/notrot.txt"], "--file {d}/notrot.txt: pose[0] has a rotation part"),
-    (["ik", "--file", "{d}/bad.npy"], "shape (3, 3)"),
-    (["ik", "--file", "{d}/obj.npy"], "--file {d}/obj.npy"),
-    (["ik", "--file", "{d}/fake.npy"], "--file {d}/fake.npy"),
-    (["ik", "--file", "{d}/adir"], "'--file'"),
-    (["ik", "--file", "{d}/missing.txt"], "'--file'"),
+    (["ik", "--file", "{d}/bad.npy"], "--file {d}/bad.npy: expected shape (N, 4, 4), (4, 4), (N, 16) or (16,), got shape (3, 3)"),
+    (["ik", "--file", "{d}/obj.npy"], "--file {d}/obj.npy: cannot read it as a .npy file (Object arrays"),
+    (["ik", "--file", "{d}/fake.npy"], "--file {d}/fake.npy: cannot read it as a .npy file (no NumPy header"),
+    (["ik", "--file", "{d}/adir"], "'--file': File '{d}/adir' is a directory"),
+    (["ik", "--file", "{d}/missing.txt"], "'--file': File '{d}/missing.txt' does not exist"),
+    (["track", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt: cannot read it as a text file"),
+    (["plan", "--file", "{d}/bad.npy"], "--file {d}/bad.npy: expected shape"),
+    (["track", "--file", "{d}/three.npy", "--start", "1", "0", "0", "0", "0", "0"], "either --file or --start"),
     (["view", "--file", "{d}/three.npy", "--index", "5", "--html", "{d}/v.html", "--no-server"], "--index"),
     # non-finite and absurd numbers
-    (["ik", "--paper-pose", "nan"], "'--paper-pose'"),
-    (["ik", "--xyz", "nan", "0", "0"], "'--xyz'"),
-    (["ik", "--xyz", "1", "1", "1", "--rpy", "inf", "0", "0"], "'--rpy'"),
+    (["ik", "--paper-pose", "nan"], "'--paper-pose': 'nan' is not a finite number"),
+    (["ik", "--xyz", "nan", "0", "0"], "'--xyz': 'nan' is not a finite number"),
+    (["ik", "--xyz", "1", "1", "1", "--rpy", "inf", "0", "0"], "'--rpy': 'inf' is not a finite number"),
     (["ik", "--matrix", *NOT_ROTATION], "--matrix has a rotation part"),
-    (["ik", "--a2", "nan"], "'--a2'"),
-    (["urdf", "--a2", "1e300"], "a2 = 1e+300 is too large"),
-    (["info", "--d1", "-5000"], "--d1"),
-    (["info", "--a5", "-1"], "--a5"),
-    (["map", "--offset", "nan"], "'--offset'"),
-    (["cusp", "--p-ez", "inf"], "'--p-ez'"),
-    (["ik", "--method", "sampling", "--n", "2"], "'--n'"),
+    (["ik", "--a2", "nan"], "'--a2': 'nan' is not a finite number"),
+    (["urdf", "--a2", "1e300"], "--a2: a2 = 1e+300 is too large"),
+    (["info", "--d1", "-5000"], "--d1: d1 = -5000"),
+    (["info", "--a5", "-1"], "--a5: a5 must be > 0"),
+    (["map", "--offset", "nan"], "'--offset': 'nan' is not a finite number"),
+    # the option is --paper-pose (a case on '--p-ez' only ever tested "No such option")
+    (["cusp", "--paper-pose", "inf"], "'--paper-pose': 'inf' is not a finite number"),
+    (["track", "--start", "1", "0", "inf", "0", "0", "0", "--end", "1", "0", "0", "0", "0", "0"], "'--start': 'inf' is not a finite"),
+    (["plan", "--start", "1", "0", "0", "0", "0", "0", "--end", "1", "0", "0", "0", "0", "0", "--from", "nan", "0", "0", "0", "0", "0"], "'--from': 'nan'"),
+    (["track", "--start", "1", "0", "0", "0", "0", "0", "--end", "1", "0", "0", "0", "0", "0", "--max-step", "nan"], "'--max-step': 'nan'"),
+    (["ik", "--tool", "inf", "0", "0", "0", "0", "0"], "'--tool': 'inf' is not a finite number"),
+    (["ik", "--method", "sampling", "--n", "2"], "'--n': 2 is not in the range x>=3"),
     # sizes
-    (["counts", "--family", "zaxis", "--resolution", "0"], "'--resolution'"),
-    (["counts", "--family", "vertical", "--resolution", "100000"], "--yes"),
-    (["map", "--resolution", "0"], "'--resolution'"),
-    (["map", "--resolution", "100000"], "--yes"),
-    (["sweep", "--grid", "0"], "'--grid'"),
-    (["sweep", "--poses", "-1"], "'--poses'"),
-    (["sweep", "--grid", "10000"], "--yes"),
-    (["sweep", "--poses", "100000000"], "--yes"),
-    (["conditions", "--grid", "0"], "'--grid'"),
-    (["compare-ur5", "--poses", "0"], "'--poses'"),
-    (["compare-ur5", "--starts", "0"], "'--starts'"),
-    (["map", "--workers", "0"], "'--workers'"),
+    (["counts", "--family", "zaxis", "--resolution", "0"], "'--resolution': 0 is not in the range"),
+    (["counts", "--family", "vertical", "--resolution", "100000"], "reduce --resolution or pass --yes"),
+    (["map", "--resolution", "0"], "'--resolution': 0 is not in the range"),
+    (["map", "--resolution", "100000"], "reduce --resolution or pass --yes"),
+    (["sweep", "--grid", "0"], "'--grid': 0 is not in the range"),
+    (["sweep", "--poses", "-1"], "'--poses': -1 is not in the range"),
+    (["sweep", "--grid", "10000"], "reduce --grid or --poses or pass --yes"),
+    (["sweep", "--poses", "100000000"], "reduce --grid or --poses or pass --yes"),
+    (["conditions", "--grid", "0"], "'--grid': 0 is not in the range"),
+    (["compare-ur5", "--poses", "0"], "'--poses': 0 is not in the range"),
+    (["compare-ur5", "--starts", "0"], "'--starts': 0 is not in the range"),
+    (["map", "--workers", "0"], "'--workers': 0 is not in the range"),
     # ranges and combinations
-    (["map", "--extent", "1", "0", "0", "1"], "--extent"),
-    (["map", "--at", "1", "0", "0", "--rpy", "0", "0", "0"], "--at"),
-    (["sweep", "--a2-range", "2", "1"], "--a2-range"),
-    (["sweep", "--a5-range", "-1", "1"], "--a5-range"),
+    (["map", "--extent", "1", "0", "0", "1"], "--extent: need U_LO < U_HI"),
+    (["map", "--extent", "-1e308", "1e308", "-1", "1"], "--extent: the window -1e+308 1e+308 -1 1 is wider than the largest float"),
+    (["map", "--at", "1", "0", "0", "--rpy", "0", "0", "0"], "--at (an orientation slice) takes no --rpy"),
+    (["sweep", "--a2-range", "2", "1"], "--a2-range: need 0 < FROM < TO"),
+    (["sweep", "--a5-range", "-1", "1"], "--a5-range: need 0 < FROM < TO"),
     (["ik", "--xyz", "1", "1", "1", "--paper-pose", "2"], "only one of"),
     (["ik", "--rpy", "0", "0", "0"], "--rpy goes with --xyz"),
-    (["ik", "--matrix", "1", "2"], "'--matrix'"),
-    (["view", "--path", "3", "3", "--html", "{d}/v.html", "--no-server"], "--path"),
+    (["ik", "--matrix", "1", "2"], "'--matrix' requires 16 arguments"),
+    (["view", "--path", "3", "3", "--html", "{d}/v.html", "--no-server"], "--path must name two different solutions"),
     (["view", "--path", "0", "99", "--html", "{d}/v.html", "--no-server"], "--path (0, 99) is out of range"),
-    (["view", "--no-server"], "--html"),
+    (["view", "--no-server"], "--no-server needs --html"),
     # output paths, refused before computing
     (["map", "-o", "{d}/x.npz"], "unsupported format '.npz'"),
-    (["map", "-o", "/proc/x.png"], "/proc"),
-    (["sweep", "-o", "{d}/afile/x.png"], "is a file"),
-    (["counts", "--family", "zaxis", "-o", "{d}/adir"], "is a directory"),
-    (["conditions", "--plot", "{d}/c.txt"], "unsupported format '.txt'"),
-    (["cusp", "--plot", "/proc/c.png"], "/proc"),
-    (["urdf", "-o", "{d}/afile/sub/x.urdf"], "is a file"),
-    (["view", "--html", "{d}/v.png", "--no-server"], "unsupported format '.png'"),
-    (["demo", "--out", "{d}/afile"], "--out"),
+    (["map", "-o", "/proc/x.png"], "'-o' / '--output': cannot write in /proc"),
+    (["sweep", "-o", "{d}/afile/x.png"], "'-o' / '--output': cannot create directory {d}/afile: {d}/afile is a file"),
+    (["counts", "--family", "zaxis", "-o", "{d}/adir"], "'-o' / '--output': File '{d}/adir' is a directory"),
+    (["conditions", "--plot", "{d}/c.txt"], "'--plot': {d}/c.txt: unsupported format '.txt'"),
+    (["cusp", "--plot", "/proc/c.png"], "'--plot': cannot write in /proc"),
+    (["urdf", "-o", "{d}/afile/sub/x.urdf"], "'-o' / '--output': cannot create directory {d}/afile/sub"),
+    (["view", "--html", "{d}/v.png", "--no-server"], "'--html': {d}/v.png: unsupported format '.png'"),
+    (["demo", "--out", "{d}/afile"], "'--out': Directory '{d}/afile' is a file"),
     # unknown commands and options
-    (["nosuch"], "No such command"),
-    (["ik", "--bogus"], "--bogus"),
+    (["nosuch"], "No such command 'nosuch'"),
+    (["ik", "--bogus"], "No such option '--bogus'"),
 ]
 
 
@@ -127,6 +136,7 @@ def _assert_one_error_line(text: str, exit_code: int, word: str) -> None:
 def test_misuse_is_one_error_line(files, args, word):
     res = CliRunner().invoke(main, _fill(args, files))
     assert isinstance(res.exception, SystemExit), repr(res.exception)  # nothing escaped click
+    assert res.exit_code == 2, res.output  # every case is a bad argument, refused before any work
     _assert_one_error_line(res.output, res.exit_code, word.format(d=files))
 
 
@@ -145,7 +155,8 @@ def test_read_only_directory_refused(tmp_path):
 def test_nothing_is_written_or_created_by_a_refused_output(files):
     target = files / "new" / "deeper"
     res = CliRunner().invoke(main, ["map", "-o", str(target / "x.npz")])
-    assert res.exit_code != 0 and not (files / "new").exists()
+    _assert_one_error_line(res.output, res.exit_code, "unsupported format '.npz'")
+    assert res.exit_code == 2 and not (files / "new").exists()
 
 
 SUBPROCESS_CASES = [  # a pose file, an overflow (each ~4 s: a fresh interpreter imports numba, pinocchio)
@@ -166,7 +177,7 @@ def test_misuse_in_a_real_process_prints_no_traceback(files, args, word):
 def test_errors_from_deep_inside_are_one_line_unless_debugging():
     args = ["ik", "--method", "analytic", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3"]  # not a closed-form pose: ValueError in the solver
     res = CliRunner().invoke(main, args)
-    _assert_one_error_line(res.output, res.exit_code, "Error: ")
+    _assert_one_error_line(res.output, res.exit_code, "neither closed-form family")
     assert isinstance(CliRunner().invoke(main, args, env={"TRANSPRESSOR_DEBUG": "1"}).exception, ValueError)
     assert isinstance(CliRunner().invoke(main, ["--debug", *args]).exception, ValueError)
 

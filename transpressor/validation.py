@@ -318,6 +318,11 @@ def pose_file(path, name: str = "--file") -> np.ndarray:
     path = Path(path)
     where = f"{name} {path}"
     is_npy = path.suffix.lower() == ".npy"
+    if is_npy and path.is_file():
+        with open(path, "rb") as fh:
+            magic = fh.read(6)
+        if magic != b"\x93NUMPY":  # np.load would try it as a pickle and say so
+            raise ValueError(f"{where}: cannot read it as a .npy file (no NumPy header: not written by numpy.save)")
     try:
         if is_npy:
             arr = np.load(path, allow_pickle=False)
