@@ -178,3 +178,23 @@ def test_track_and_plan_refuse_non_real_limits_start_and_step(robot):
 def test_joint_map_refuses_bool(robot):
     with pytest.raises(ValueError, match=r"^joint_sign .*bool"):
         Transpressor(joint_sign=np.ones(6, dtype=bool))
+
+
+def test_map_specs_validate_their_inputs(robot):
+    """Reproduction: workspace_spec took a complex rotation (imaginary part dropped), any 3x3 as a
+    'rotation' (the poses then reached the solver unvalidated), bool offsets and an extent whose
+    width overflows (NaN poses)."""
+    from transpressor.maps import orientation_spec, workspace_spec
+
+    with pytest.raises(ValueError, match=r"^rotation .*complex"):
+        workspace_spec(robot, np.eye(3).astype(complex), resolution=3)
+    with pytest.raises(ValueError, match=r"^rotation has a rotation part that is not a rotation matrix"):
+        workspace_spec(robot, 2 * np.eye(3), resolution=3)
+    with pytest.raises(ValueError, match=r"^offset .*bool"):
+        workspace_spec(robot, np.eye(3), offset=True, resolution=3)
+    with pytest.raises(ValueError, match=r"^extent needs .*finite widths"):
+        workspace_spec(robot, np.eye(3), extent=(-1e308, 1e308, -1, 1), resolution=3)
+    with pytest.raises(ValueError, match=r"^position .*dtype <U"):
+        orientation_spec(robot, np.array(["1", "0", "0"]), resolution=3)
+    spec = workspace_spec(robot, np.eye(3, dtype=np.float32), extent=(0, 1, 0, 1), resolution=3)  # float32 is fine
+    assert spec.rotation == tuple(np.eye(3).ravel())

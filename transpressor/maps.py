@@ -113,20 +113,47 @@ def workspace_spec(
     extent: tuple[float, float, float, float] | None = None,
     label: str = "",
 ) -> MapSpec:
-    """A ``resolution`` x ``resolution`` workspace slice at a fixed orientation ``rotation``."""
+    """A ``resolution`` x ``resolution`` workspace slice at a fixed orientation ``rotation``.
+
+    Inputs go through :mod:`transpressor.validation` like every pose: ``rotation`` (3, 3) must be
+    a rotation (projected onto SO(3)), ``offset`` and ``extent`` (``u_lo < u_hi``, ``v_lo < v_hi``,
+    widths finite) real numbers.
+    """
+    from .validation import pose, real_array, real_scalar
+
     if plane not in PLANES:
         raise ValueError(f"plane must be one of {sorted(PLANES)}, got {plane!r}")
-    lo_u, hi_u, lo_v, hi_v = default_extent(robot, plane) if extent is None else extent
+    R = real_array(rotation, "rotation")
+    if R.shape != (3, 3):
+        raise ValueError(f"rotation must have shape (3, 3), got {R.shape}")
+    T = np.eye(4)
+    T[:3, :3] = R
+    R = pose(T, "rotation")[:3, :3]
+    offset = real_scalar(offset, "offset")
+    if extent is None:
+        extent = default_extent(robot, plane)
+    ext = real_array(extent, "extent")
+    if ext.shape != (4,) or not np.all(np.isfinite(ext)):
+        raise ValueError(f"extent must be 4 finite numbers (u_lo, u_hi, v_lo, v_hi), got {extent!r}")
+    lo_u, hi_u, lo_v, hi_v = (float(x) for x in ext)
+    if not (lo_u < hi_u and lo_v < hi_v) or not (math.isfinite(hi_u - lo_u) and math.isfinite(hi_v - lo_v)):
+        raise ValueError(f"extent needs u_lo < u_hi and v_lo < v_hi with finite widths, got {extent!r}")
     return MapSpec(
         robot=(robot.a2, robot.d4, robot.a5, robot.d1), kind="workspace",
         u=(float(lo_u), float(hi_u), int(resolution)), v=(float(lo_v), float(hi_v), int(resolution)),
-        plane=plane, offset=float(offset), rotation=tuple(float(x) for x in np.asarray(rotation, float).ravel()),
+        plane=plane, offset=offset, rotation=tuple(float(x) for x in R.ravel()),
         label=label, **_cell(robot),
     )
 
 
 def orientation_spec(robot: Transpressor, position, resolution: int = 200, psi: float = 0.0, label: str = "") -> MapSpec:
     """Directions of ``z_E`` on a ``2 resolution + 1`` (azimuth) x ``resolution`` (polar) grid at ``position``."""
+    from .validation import real_array, real_scalar
+
+    pos = real_array(position, "position")
+    if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+        raise ValueError(f"position must be 3 finite numbers, got {position!r}")
+    position, psi = pos, real_scalar(psi, "psi")
     return MapSpec(
         robot=(robot.a2, robot.d4, robot.a5, robot.d1), kind="orientation",
         # An odd number of azimuths puts phi + pi on the grid too (z_E and -z_E give the same count).
