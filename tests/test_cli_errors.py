@@ -60,6 +60,8 @@ CASES = [
     (["track", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt: cannot read it as a text file"),
     (["plan", "--file", "{d}/bad.npy"], "--file {d}/bad.npy: expected shape"),
     (["track", "--file", "{d}/three.npy", "--start", "1", "0", "0", "0", "0", "0"], "either --file or --start"),
+    (["track", "--start", "1", "0", "0", "0", "0", "0", "--arc", "2", "0", "0", "0", "0", "0", "--end", "3", "0", "0", "0", "0", "0"],
+     "--arc: arc: the three positions are (nearly) collinear"),
     (["view", "--file", "{d}/three.npy", "--index", "5", "--html", "{d}/v.html", "--no-server"], "--index"),
     # non-finite and absurd numbers
     (["ik", "--paper-pose", "nan"], "'--paper-pose': 'nan' is not a finite number"),

@@ -737,7 +737,8 @@ def tool_path_options(f):
                 else:
                     path = LinearMove(T0, T1)
         except ValueError as exc:
-            raise click.BadParameter(str(exc)) from exc
+            # the file's errors name --file already; the arc's collinearity is --arc's
+            raise click.BadParameter(str(exc), param_hint="--arc" if str(exc).startswith("arc") else None) from exc
         return f(path=path, **kw)
 
     return wrapper
