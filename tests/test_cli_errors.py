@@ -306,3 +306,22 @@ def test_no_latex_labels_in_error_messages():
     res = CliRunner().invoke(main, ["ik", "--method", "analytic", "--xyz", "1", "1", "1", "--rpy", "0.1", "0.2", "0.3"])
     _assert_one_error_line(res.output, res.exit_code, "neither closed-form family")
     assert "endeffectorpose" not in res.output
+
+
+def test_internal_or_user_error_classification():
+    """Raised by a check of ours (a `raise` line in the package): the user's; anything else: a bug."""
+    from transpressor.cli_checks import is_internal
+    from transpressor.validation import pose_batch
+
+    def caught(f):
+        try:
+            f()
+        except Exception as exc:  # noqa: BLE001
+            return exc
+        raise AssertionError("no exception")
+
+    assert not is_internal(caught(lambda: pose_batch(np.zeros((4, 4)), "T")))  # our check
+    assert is_internal(caught(lambda: np.linalg.inv(np.zeros((2, 2)))))  # numpy's
+    assert is_internal(caught(lambda: 1 / 0))  # a division by zero is a bug
+    assert not is_internal(caught(lambda: open("/nonexistent/x")))  # files: the user's
+    assert not is_internal(OverflowError("too large"))

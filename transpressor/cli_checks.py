@@ -88,10 +88,11 @@ def is_internal(exc: BaseException) -> bool:
     package. The same types raised anywhere else (inside numpy, scipy, a compiled kernel's
     ``cannot assign slice``, a ``LinAlgError``) mean an input got past validation or a
     computation went wrong: a bug, shown as ``internal error`` (:func:`one_line_errors`).
-    Files, memory and overflow (``OSError``, ``MemoryError``, ``ArithmeticError``) are the
-    user's environment or numbers, never internal.
+    Files, memory and overflow (``OSError``, ``MemoryError``, ``OverflowError``,
+    ``FloatingPointError``) are the user's environment or numbers, never internal; a
+    ``ZeroDivisionError`` is judged like a ``ValueError``.
     """
-    if isinstance(exc, (OSError, MemoryError, ArithmeticError, click.exceptions.Exit, click.Abort)):
+    if isinstance(exc, (OSError, MemoryError, OverflowError, FloatingPointError, click.exceptions.Exit, click.Abort)):
         return False
     if isinstance(exc, click.ClickException):
         cause = exc.__cause__
