@@ -6,9 +6,12 @@ file>``, and a non-zero exit status (2 for usage errors, as click has it, 1 othe
 traceback. Click's own usage errors keep their wording but lose the multi-line usage block
 (the line ends with ``(see 'transpressor CMD --help')`` instead). Anything else a command
 raises (``ValueError`` from validation, ``OSError`` from files, overflow, memory) is caught
-once, at the root group (:class:`OneLineGroup`). ``TRANSPRESSOR_DEBUG=1`` in the
-environment, or ``transpressor --debug CMD``, lets non-click exceptions through with their
-traceback.
+once, at the root group (:class:`OneLineGroup`). A bug is never shown as the user's error:
+an exception that none of our checks raised (:func:`is_internal`: numpy's own ``ValueError``, a
+kernel's ``cannot assign slice``, a ``TypeError``), even when a command wrapped it, becomes
+``internal error: <type>: <message>; this is a bug in transpressor, please report it ...``,
+exit 1. ``TRANSPRESSOR_DEBUG=1`` in the environment, or ``transpressor --debug CMD``, lets
+non-click exceptions through with their traceback.
 
 Checks before starting: numbers must be finite (:data:`FINITE`), output paths writable with a
 supported suffix (:func:`output_file`), pose files readable and well-formed
