@@ -744,11 +744,12 @@ def tool_path_options(f):
     return wrapper
 
 
-# Work of track/plan, measured on the paper's robot (a 0.6-long line, 130 samples, 1132 branch
-# steps): about 17 ms per global sample (exact IK, RK4 predictor and Newton corrector for every
-# IKS) and 26 ms per certified branch step (box chain, Krawczyk tests in arb). An interactive
-# command: refused above TRACK_MAX_SECONDS without --yes.
-TRACK_SAMPLE_SECONDS = 0.017
+# Work of track/plan, measured on the paper's robot (CPU time, kernels loaded): about 5 ms per
+# global sample (exact IK, RK4 predictor and Newton corrector for every IKS; an arc near the z1
+# axis: 436 samples in 2.0 s) and 26 ms per certified branch step (box chain, Krawczyk tests in
+# arb; a 0.6-long line: 1132 steps in 30 s). An interactive command: refused above
+# TRACK_MAX_SECONDS without --yes.
+TRACK_SAMPLE_SECONDS = 0.006
 TRACK_CERT_STEP_SECONDS = 0.026
 TRACK_MAX_SECONDS = 120.0
 TRACK_FOLD_SAMPLES = 32  # bisection of a count change down to fold_tol = 1e-9 (log2(1e-2 / 1e-9) ~ 23, with slack)
