@@ -823,8 +823,7 @@ def _track_progress(enabled: bool):
             bars[stage] = tqdm(total=total, desc=stage, file=sys.stderr, leave=False, bar_format=fmt,
                                unit="" if stage == "tracking" else "step")
         bar = bars[stage]
-        bar.n = done
-        bar.refresh()
+        bar.update(done - bar.n)  # redrawn at most every 0.1 s (tqdm's mininterval)
         if done >= total:
             bars.pop(stage).close()
 
