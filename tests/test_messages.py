@@ -75,3 +75,23 @@ def test_cell_transforms_are_bounded():
         Transpressor(tool=T)
     T[0, 3] = 0.5
     Transpressor(tool=T)  # a real tool is fine
+
+
+def test_gimbal_lock_rpy_is_exact_and_silent():
+    """scipy's "Gimbal lock detected" leaked from `urdf --tool ... pitch pi/2` and the pose labels."""
+    from transpressor.poses import pose_from_xyz_rpy, rpy_from_rotation
+
+    for rpy in ((0.3, np.pi / 2, 0.2), (0.0, -np.pi / 2, 1.0)):
+        R = pose_from_xyz_rpy((0, 0, 0), rpy)[:3, :3]
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            back = rpy_from_rotation(R)
+        np.testing.assert_allclose(pose_from_xyz_rpy((0, 0, 0), back)[:3, :3], R, atol=1e-12)
+    tool = pose_from_xyz_rpy((0, 0, 0.1), (0, np.pi / 2, 0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the cell's URDF (view --tool, explore) and the pose label
+        text = Transpressor(tool=tool).urdf()
+        from transpressor.poses import describe_pose
+
+        label = describe_pose(pose_from_xyz_rpy((1, 1, 1), (0.3, np.pi / 2, 0.2)))
+    assert "<robot" in text and "roll-pitch-yaw" in label

@@ -14,6 +14,20 @@ def as_pose_batch(T, name: str = "T") -> tuple[np.ndarray, bool]:
     return pose_batch(T, name)
 
 
+def rpy_from_rotation(R) -> np.ndarray:
+    """URDF roll-pitch-yaw ``(r, p, y)`` with ``R = Rz(y) Ry(p) Rx(r)``, for every rotation.
+
+    At gimbal lock (``p = +-pi/2``) scipy sets the roll to zero and warns; the angles it returns
+    still give ``R`` exactly (one of the equivalent triples), so the warning is silenced here
+    instead of reaching the user's terminal.
+    """
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Gimbal lock detected")
+        return Rotation.from_matrix(np.asarray(R, dtype=float)).as_euler("xyz")
+
+
 def pose_from_xyz_rpy(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Pose from a position and URDF-style roll-pitch-yaw, ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
     T = np.eye(4)
@@ -52,6 +66,6 @@ def describe_pose(T) -> str:
         rot = float(np.arctan2(T[1, 2], T[0, 2]))  # z_E = Rz(rot_z) x1
         turn = f", turned by {rot:.6g} rad about z1" if abs(rot) > 1e-12 else ""
         return f"the paper's pose (Eq. 1) at p_Ez = {T[2, 3]:.6g}{turn}"
-    rpy = Rotation.from_matrix(T[:3, :3]).as_euler("xyz")
+    rpy = rpy_from_rotation(T[:3, :3])
     xyz = ", ".join(f"{v:.6g}" for v in T[:3, 3])
     return f"p_E = ({xyz}), roll-pitch-yaw = ({', '.join(f'{v:.6g}' for v in rpy)}) rad"

@@ -71,9 +71,9 @@ def _inertial(mass: float, size: float) -> str:
 
 def _rpy(R: np.ndarray) -> tuple[float, float, float]:
     """URDF roll-pitch-yaw of a rotation matrix (``R = Rz(y) Ry(p) Rx(r)``)."""
-    from scipy.spatial.transform import Rotation
+    from .poses import rpy_from_rotation  # not at module level: poses imports the validation kernels
 
-    return tuple(float(v) for v in Rotation.from_matrix(R).as_euler("xyz"))
+    return tuple(float(v) for v in rpy_from_rotation(R))
 
 
 def _Rx(t: float) -> np.ndarray:
