@@ -26,6 +26,10 @@ import numpy as np
 
 from . import dh
 from .poses import as_pose_batch
+from .validation import real_array
+
+
+MAX_TRANSLATION = 1e3  # = robot.MAX_REACH (not imported: robot imports this module)
 
 
 def as_transform(T, name: str) -> np.ndarray | None:
@@ -35,6 +39,12 @@ def as_transform(T, name: str) -> np.ndarray | None:
     if np.shape(T) != (4, 4):
         raise ValueError(f"{name} must be a 4x4 homogeneous transform, got shape {np.shape(T)}")
     out = as_pose_batch(T, name)[0][0]
+    dist = float(np.abs(out[:3, 3]).max())  # max-norm: no overflow of a sum of squares
+    if dist > MAX_TRANSLATION:
+        # the cell's reduction to the flange (L X Rr) would cancel digits of the target pose,
+        # and the solver's tolerances are absolute: the same bound as the arm's size (robot.MAX_REACH)
+        raise ValueError(f"{name} is {dist:g} from its frame's origin (largest coordinate), more than {MAX_TRANSLATION:g}: "
+                         "pick a length unit that makes the cell of size O(1)")
     out.flags.writeable = False
     return out
 
@@ -46,7 +56,7 @@ def as_joint_map(offset, sign) -> tuple[np.ndarray | None, np.ndarray | None]:
         if v is None:
             out.append(None)
             continue
-        a = np.array(v, dtype=float).reshape(-1)
+        a = np.array(real_array(v, name), dtype=float).reshape(-1)
         if a.shape != (6,) or not np.all(np.isfinite(a)):
             raise ValueError(f"{name} must be 6 finite numbers, got {v!r}")
         if name == "joint_sign" and not np.all(np.abs(a) == 1.0):
