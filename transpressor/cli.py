@@ -373,12 +373,17 @@ def view(
 @click.option("--port", type=click.IntRange(0, 65535), default=8765, show_default=True, help="Port of the page (0: any free port).")
 @click.option("--no-browser", is_flag=True, help="Do not open a browser; just print the URL.")
 @click.option("--host", default=None, help="Interface to listen on (default 127.0.0.1: this machine only).")
-def explore(robot: Transpressor, port: int, no_browser: bool, host: str | None) -> None:
+@click.option("--allow-host", "allow_hosts", multiple=True, metavar="NAME[:PORT]",
+              help="Also answer requests whose Host header is NAME (at the port, or at PORT); repeatable. "
+                   "127.0.0.1, localhost and [::1] are always allowed.")
+def explore(robot: Transpressor, port: int, no_browser: bool, host: str | None, allow_hosts: tuple[str, ...]) -> None:
     """Explore all IKS and certified paths live in the browser (a local server on 127.0.0.1).
 
     The design options, --urdf, --tool and --base set the robot the page starts from (its
     tool, base and limits are kept when the page changes the lengths). Pose and design inputs, the solutions table, the aspect classes and the pair matrix
-    around meshcat's 3D view; see the README's Viewer section.
+    around meshcat's 3D view; see the README's Viewer section. The printed URL carries a
+    token (a new secret each start): requests without it, or with another Host or Origin
+    than this machine's, are refused.
     """
     import time
     import webbrowser
@@ -388,12 +393,12 @@ def explore(robot: Transpressor, port: int, no_browser: bool, host: str | None) 
 
     host = host or LOOPBACK
     try:
-        server = ExplorerServer(host, port, cell=None if robot == Transpressor() else robot)
+        server = ExplorerServer(host, port, cell=None if robot == Transpressor() else robot, allow_hosts=allow_hosts)
     except ValueError as exc:
         raise click.ClickException(str(exc)) from exc
-    warning = exposure_warning(host)
-    if warning:
-        click.echo(warning.replace("the viewer", "the explorer"), err=True)
+    if exposure_warning(host):
+        click.echo(f"warning: the explorer listens on {host}: it is reachable from other machines (anyone who sees "
+                   "its token, sent in clear over HTTP, can use it; other names than localhost need --allow-host)", err=True)
     click.echo(f"explorer at {server.url}  (Ctrl-C to stop)", err=False)
     if not no_browser:
         webbrowser.open(server.url, new=2)

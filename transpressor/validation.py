@@ -276,3 +276,20 @@ def index_pair(pair, n: int, name: str = "path") -> tuple[int, int]:
     if not (0 <= i < n and 0 <= j < n):
         raise ValueError(f"{name} ({i}, {j}) is out of range: solution indices are 0..{n - 1}")
     return i, j
+
+
+def bounded_number(x, name: str, bound: float, unit: str = "") -> float:
+    """One real number, finite and within ``[-bound, bound]``, as a Python ``float``.
+
+    The scalar counterpart of :func:`real_array` (same dtype rules: bool, complex and strings
+    are refused) for inputs that reach arithmetic unchecked, such as a web form's fields: a
+    huge finite value overflows later into NaN. ``unit`` is appended to the range in the
+    message (``" m"``, ``" rad"``).
+    """
+    arr = real_array(x, name)
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be one number, got shape {arr.shape}")
+    v = float(arr)
+    if not (np.isfinite(v) and abs(v) <= bound):
+        raise ValueError(f"{name} must be finite and within [{-bound:g}, {bound:g}]{unit}, got {v:g}")
+    return v

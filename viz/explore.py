@@ -32,7 +32,7 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import json
-import math
+import logging
 import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -44,7 +44,8 @@ from scipy.spatial.transform import Rotation
 from transpressor.cell import to_world
 from transpressor.limits import find_path_within_limits
 from transpressor.poses import paper_pose, pose_from_xyz_rpy
-from transpressor.robot import Transpressor
+from transpressor.robot import MAX_REACH, Transpressor
+from transpressor.validation import bounded_number, index_pair
 
 from .page import STATIC, encode_commands, meshcat_js_path
 from .record import commands_of, recording_viewer
@@ -57,7 +58,23 @@ END_FIELDS = tuple("end_" + k for k in POSE_FIELDS)
 PLAN_SAMPLES = 41  # initial samples of s (refined adaptively): modest, the page waits for it
 
 
+POSITION_BOUND = 1e6  # m: 1000 x the largest robot accepted (MAX_REACH); beyond, sums of squares lose all digits
+ANGLE_BOUND = 1e3  # rad: far beyond any use; larger angles only lose the digits of their 2 pi remainder
+BOUNDS = {**{k: (POSITION_BOUND, " m") for k in ("x", "y", "z", "end_x", "end_y", "end_z")},
+          **{k: (ANGLE_BOUND, " rad") for k in ("roll", "pitch", "yaw", "end_roll", "end_pitch", "end_yaw")},
+          **{k: (MAX_REACH, "") for k in DESIGN_FIELDS}}
+FLAGS = ("certify", "full")
+PARAMETERS = {  # what each endpoint takes (``token`` aside): anything else is refused
+    "solve": POSE_FIELDS + DESIGN_FIELDS,
+    "path": POSE_FIELDS + DESIGN_FIELDS + ("i", "j", "full"),
+    "plan": POSE_FIELDS + DESIGN_FIELDS + END_FIELDS + ("start", "certify"),
+    "default": (),
+}
+
+
 def _number(args: dict, name: str) -> float:
+    """The query parameter ``name`` through :func:`transpressor.validation.bounded_number`
+    (finite and within :data:`BOUNDS`: ``end_x=1e308`` would overflow into NaN geometry)."""
     raw = args.get(name)
     if raw is None or str(raw).strip() == "":
         raise ValueError(f"{name} is missing")
@@ -65,9 +82,22 @@ def _number(args: dict, name: str) -> float:
         v = float(raw)
     except ValueError:
         raise ValueError(f"{name} must be a number, got {raw!r}") from None
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {raw!r}")
-    return v
+    bound, unit = BOUNDS[name]
+    return bounded_number(v, name, bound, unit)
+
+
+def check_args(endpoint: str, args: dict) -> None:
+    """Refuse (``ValueError`` naming the parameter) unknown parameters, numbers that are not
+    finite or out of :data:`BOUNDS`, and flags other than ``0``/``1``; before any work is queued."""
+    allowed = PARAMETERS[endpoint]
+    for k in args:
+        if k != "token" and k not in allowed:
+            raise ValueError(f"unknown parameter {k!r} for /api/{endpoint} (it takes {', '.join(allowed) or 'none'})")
+    for k in allowed:
+        if k in BOUNDS:
+            _number(args, k)
+        elif k in FLAGS and args.get(k, "0") not in ("0", "1"):
+            raise ValueError(f"{k} must be 0 or 1, got {args[k]!r}")
 
 
 def make_robot(args: dict, cell: Transpressor | None = None) -> Transpressor:
@@ -152,8 +182,7 @@ def path(args: dict, cell: Transpressor | None = None) -> dict:
         i, j = int(args.get("i", "")), int(args.get("j", ""))
     except ValueError:
         raise ValueError(f"i and j must be solution indices, got {args.get('i')!r} and {args.get('j')!r}") from None
-    if not (0 <= i < n and 0 <= j < n) or i == j:
-        raise ValueError(f"i and j must be two different indices in [0, {n - 1}], got {i} and {j}")
+    i, j = index_pair((i, j), n, "i and j")
     r = _verdict(robot, _key(T), i, j)  # in the order asked: the playback is this very path
     out = {"i": i, "j": j, "status": r.status, "reason": r.reason,
            "bound": None if r.certificate is None else float(r.certificate.lower_bound)}
@@ -187,6 +216,14 @@ def plan_request(args: dict, cell: Transpressor | None = None) -> dict:
             raise ValueError(f"start must be 'any' or a solution index in [0, {len(view.q) - 1}], got {i}")
         start = view.q[i]
     certify = args.get("certify") == "1"
+    for which, T in (("start", T0), ("end", T1)):
+        # A pose out of reach (or outside the joint limits) has no IKS: no plan, said at once,
+        # instead of tracking into nothing and searching changes of solution at the border.
+        sol = robot.ik(T)
+        if sol.count == 0 and not sol.infinite:
+            why = f"the {which} pose is out of reach: it has no IKS" + (" within the joint limits" if robot.limits is not None else "")
+            return {"feasible": False, "reason": why, "summary": why, "certified": False,
+                    "steps": "certified" if certify else "sampled"}
     P = plan(robot, LinearMove(T0, T1), start=start, samples=PLAN_SAMPLES, certify=certify)
     out = {"feasible": P.feasible, "reason": P.reason, "summary": P.summary(), "certified": P.certified,
            "steps": "certified" if certify else "sampled"}
@@ -197,77 +234,394 @@ def plan_request(args: dict, cell: Transpressor | None = None) -> dict:
     return out
 
 
+# ----------------------------------------------------------------- access: Host, Origin, token
+LOCAL_NAMES = ("127.0.0.1", "localhost", "[::1]")
+TOKEN_HEADER = "X-Transpressor-Token"
+
+
+def allowed_hosts(port: int, host: str = LOOPBACK, extra: tuple[str, ...] = ()) -> frozenset[str]:
+    """The ``Host`` header values the server answers (lower case, ``name:port``).
+
+    The loopback names at ``port``, the interface it listens on (unless a wildcard), and
+    ``extra``: ``name`` (at ``port``) or ``name:port``. A browser sends the name it resolved as
+    ``Host``: a page of ``evil.example`` whose name was rebound to 127.0.0.1 (DNS rebinding)
+    sends ``evil.example:port``, which no list holds.
+    """
+    names = set(LOCAL_NAMES)
+    if host not in ("0.0.0.0", "::", ""):
+        names.add(f"[{host}]" if ":" in host else host)
+    out = {f"{n}:{port}".lower() for n in names}
+    for e in extra:
+        e = str(e).strip().lower()
+        if not e or "/" in e or e.startswith(("http:", "https:")):
+            raise ValueError(f"--allow-host must be a host name or address with an optional :port, got {e!r}")
+        if e.startswith("["):
+            has_port = "]:" in e
+        elif e.count(":") > 1:
+            raise ValueError(f"--allow-host: write an IPv6 address in brackets ([::1]:8765), got {e!r}")
+        else:
+            has_port = ":" in e
+        if has_port and not e.rsplit(":", 1)[1].isdigit():
+            raise ValueError(f"--allow-host: the port of {e!r} must be a number")
+        out.add(e if has_port else f"{e}:{port}")
+    return frozenset(out)
+
+
+def access_problem(headers, query_token: str | None, allowed: frozenset[str], token: str, cookie: str | None,
+                   page: bool = False, needs_token: bool = True) -> str | None:
+    """Why a request is refused (403), or ``None``: its ``Host`` is not in ``allowed``, its
+    ``Origin`` is another site, it comes from another site's page (``Sec-Fetch-Site``), or it
+    lacks the token. The API takes the token only from the ``X-Transpressor-Token`` header or
+    the ``token`` query parameter, never from a cookie, which a browser attaches to any
+    request, ``<img src>`` of a page of the same site (``localhost:another-port``) included;
+    the page (``page=True``) also takes the cookie set when it was opened with the token.
+    ``needs_token=False`` (the favicon): only ``Host`` and ``Origin`` are checked."""
+    import hmac
+
+    host = (headers.get("Host") or "").lower()
+    if host not in allowed:
+        return f"Host {host or '(none)'!r} is not allowed (allowed: {', '.join(sorted(allowed))}; more with --allow-host)"
+    origin = headers.get("Origin")
+    if origin is not None and origin.lower().removeprefix("http://") not in allowed:
+        return f"Origin {origin!r} is not allowed: requests from other sites' pages are refused"
+    if not needs_token:
+        return None
+    site = headers.get("Sec-Fetch-Site")
+    if not page and site in ("cross-site", "same-site"):
+        return f"a request from another site's page ({site}) is refused"
+    given = [t for t in (headers.get(TOKEN_HEADER), query_token, cookie if page else None) if t]
+    if not any(hmac.compare_digest(t.encode(), token.encode()) for t in given):
+        what = "a wrong token" if given else "no token"
+        return (f"{what}: open the URL printed by `transpressor explore` (http://127.0.0.1:PORT/?token=...)"
+                if page else f"{what}: API requests need the {TOKEN_HEADER} header or the token query parameter")
+    return None
+
+
+# ----------------------------------------------------------------- work lanes
+class Busy(Exception):
+    """A lane's queue is full (status 503)."""
+
+
+class _Worker:
+    """A child process (``python -m viz.explore --worker``) running jobs one at a time over a
+    socket pair; killing it cancels the job it runs. It ends with its parent (see
+    :func:`viz.server._die_with_parent`) and when its socket closes."""
+
+    def __init__(self) -> None:
+        import os
+        import socket
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
+
+        ours, theirs = socket.socketpair()
+        env = dict(os.environ)
+        here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env["PYTHONPATH"] = os.pathsep.join(p for p in (here, env.get("PYTHONPATH", "")) if p)
+        fd = theirs.fileno()
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "viz.explore", "--worker", str(fd), "--parent-pid", str(os.getpid())],
+            pass_fds=(fd,), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            env=env, start_new_session=True,
+        )
+        theirs.close()
+        self.conn = Connection(ours.detach())
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def call(self, name: str, args: dict, cell):
+        """Run job ``name`` (blocking: from a thread); ``("ok", result)``, ``("value", message)``,
+        ``("internal", message)`` or ``("gone", message)`` when the process ended."""
+        try:
+            self.conn.send((name, args, cell))
+            return self.conn.recv()
+        except (EOFError, OSError):
+            code = self.proc.wait()
+            self.conn.close()
+            return ("gone", f"the worker process ended (exit code {code})")
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+
+
+class Lane:
+    """A queue of jobs run ``slots`` at a time, at most ``queue`` waiting (then :class:`Busy`).
+
+    ``processes=False``: in this process, on one thread (short jobs: the pose solve).
+    ``processes=True``: in child processes (:class:`_Worker`), so that a job whose client went
+    away is cancelled for real: :meth:`run` cancelled while the job runs kills its process
+    (a spare is started at once); a job still waiting just leaves the queue. Lanes do not
+    share threads or processes: a solve never waits behind a plan.
+    """
+
+    def __init__(self, name: str, slots: int = 1, queue: int = 4, processes: bool = False) -> None:
+        self.name, self.slots, self.queue, self.processes = name, slots, queue, processes
+        self.waiting = 0
+        self.running = 0
+        self.cancelled = 0  # running jobs killed because their client went away
+        self.killed_pids: list[int] = []
+        self._sem = asyncio.Semaphore(slots)
+        self._threads = ThreadPoolExecutor(max_workers=slots, thread_name_prefix=f"explore-{name}")
+        self._idle: list[_Worker] = []
+        self._busy: set[_Worker] = set()
+        self._closed = False
+
+    def start(self, warm=None) -> None:
+        """Start the processes ahead of the first job (importing the solver takes seconds);
+        in a thread lane, run ``warm()`` first (loading the compiled kernels takes seconds too)."""
+        if warm is not None and not self.processes:
+            self._threads.submit(warm)
+        if self.processes:
+            while len(self._idle) + len(self._busy) < self.slots:
+                self._idle.append(_Worker())
+
+    @property
+    def pids(self) -> list[int]:
+        return [w.pid for w in (*self._idle, *self._busy)]
+
+    async def run(self, name: str, fn, args: dict, cell):
+        if self.waiting >= self.queue:
+            raise Busy(f"busy: {self.waiting} /api/{self.name} requests are already waiting; try again when they are done")
+        self.waiting += 1
+        try:
+            await self._sem.acquire()
+        finally:
+            self.waiting -= 1
+        self.running += 1
+        try:
+            loop = asyncio.get_running_loop()
+            if not self.processes:
+                return await loop.run_in_executor(self._threads, fn, args, cell)
+            worker = self._idle.pop() if self._idle else _Worker()
+            self._busy.add(worker)
+            try:
+                kind, value = await loop.run_in_executor(self._threads, worker.call, name, args, cell)
+            except asyncio.CancelledError:  # the client went away: stop its work now
+                self._busy.discard(worker)
+                self.cancelled += 1
+                self.killed_pids.append(worker.pid)
+                worker.kill()
+                if not self._closed:
+                    self.start()
+                raise
+            self._busy.discard(worker)
+            if kind == "gone":
+                worker.kill()
+                if not self._closed:
+                    self.start()
+                raise RuntimeError(value)
+            self._idle.append(worker)
+            if kind == "value":
+                raise ValueError(value)
+            if kind == "internal":
+                raise RuntimeError(value)
+            return value
+        finally:
+            self.running -= 1
+            self._sem.release()
+
+    def close(self) -> None:
+        self._closed = True
+        for w in (*self._idle, *self._busy):
+            w.kill()
+        self._idle.clear()
+        self._busy.clear()
+        self._threads.shutdown(wait=False, cancel_futures=True)
+
+
+def _warm(cell: Transpressor | None) -> None:
+    """The page's first solve, ahead of the page (errors are the page's to show, not ours)."""
+    try:
+        solve({k: repr(v) for k, v in default_inputs(cell).items()}, cell)
+    except Exception:
+        pass
+
+
+JOBS = {"solve": solve, "path": path, "plan": plan_request, "default": lambda args, cell: default_inputs(cell)}
+
+
+def _worker_main(fd: int, parent_pid: int) -> None:
+    """The child's side of :class:`_Worker`: run jobs until the socket closes."""
+    import os
+    import signal
+    from multiprocessing.connection import Connection
+
+    from .server import _die_with_parent
+
+    _die_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C in the terminal: the parent stops us
+    conn = Connection(fd)
+    while True:
+        try:
+            name, args, cell = conn.recv()
+        except (EOFError, OSError):
+            os._exit(0)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # the page shows results and errors, not the server's stderr
+                out = ("ok", JOBS[name](args, cell))
+        except ValueError as exc:
+            out = ("value", str(exc))
+        except Exception as exc:
+            out = ("internal", f"{type(exc).__name__}: {exc}")
+        conn.send(out)
+
+
 # ----------------------------------------------------------------- tornado
-def make_app(cell: Transpressor | None = None):
-    """The tornado application; ``cell`` is the command line's robot (see :func:`make_robot`)."""
+def make_app(cell: Transpressor | None = None, token: str = "", allowed: frozenset[str] = frozenset(),
+             cookie_name: str = "transpressor-explore", lanes: dict[str, Lane] | None = None):
+    """The tornado application; ``cell`` is the command line's robot (see :func:`make_robot`),
+    ``token`` the secret every request needs (see :func:`access_problem`), ``allowed`` the
+    ``Host`` values answered, ``lanes`` where the endpoints' work runs (:func:`make_lanes`)."""
     import tornado.web
 
-    executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="explore")
+    if not token:
+        raise ValueError("the explorer needs a token")
+    lanes = lanes if lanes is not None else make_lanes()
 
-    class Api(tornado.web.RequestHandler):
-        fn = None
+    def refuse(handler, reason: str, as_json: bool) -> None:
+        handler.set_status(403)
+        handler.set_header("Cache-Control", "no-store")
+        if as_json:
+            handler.set_header("Content-Type", "application/json")
+            handler.finish(json.dumps({"error": reason}))
+        else:
+            handler.set_header("Content-Type", "text/plain; charset=utf-8")
+            handler.finish(f"403 Forbidden: {reason}\n")
+
+    class Guarded(tornado.web.RequestHandler):
+        """Checks Host, Origin and the token before any handler runs."""
+
+        page = False  # the page may take the token from the cookie
+        needs_token = True
+
+        def prepare(self):
+            self.set_header("X-Frame-Options", "DENY")  # no framing by another page (clickjacking)
+            self.set_header("Content-Security-Policy", "frame-ancestors 'none'")
+            self.set_header("X-Content-Type-Options", "nosniff")
+            why = access_problem(self.request.headers, self.get_query_argument("token", None), allowed, token,
+                                 self.get_cookie(cookie_name), self.page, self.needs_token)
+            if why is not None:
+                refuse(self, why, as_json=not self.page and self.needs_token)
+
+    class Api(Guarded):
+        endpoint = ""
+        lane = ""
 
         async def get(self):
             args = {k: self.get_argument(k) for k in self.request.arguments}
+            self._task = None
             try:
-                result = await asyncio.get_running_loop().run_in_executor(executor, type(self).fn, args, cell)
+                check_args(self.endpoint, args)
+                args.pop("token", None)
+                self._task = asyncio.ensure_future(lanes[self.lane].run(self.endpoint, JOBS[self.endpoint], args, cell))
+                result = await self._task
+            except asyncio.CancelledError:
+                return  # the client went away (on_connection_close): nobody to answer
             except ValueError as exc:
                 self.set_status(400)
+                result = {"error": str(exc)}
+            except Busy as exc:
+                self.set_status(503)
                 result = {"error": str(exc)}
             except Exception as exc:  # a bug must not take the server down: report it on the page
                 self.set_status(500)
                 result = {"error": f"internal error: {type(exc).__name__}: {exc}"}
             self.set_header("Content-Type", "application/json")
             self.set_header("Cache-Control", "no-store")
-            self.write(json.dumps(result, allow_nan=False))
+            self.finish(json.dumps(result, allow_nan=False))
 
-    class Solve(Api):
-        fn = staticmethod(solve)
+        def on_connection_close(self):
+            task = getattr(self, "_task", None)
+            if task is not None and not task.done():
+                task.cancel()
 
-    class Path(Api):
-        fn = staticmethod(path)
+    def api(endpoint: str, lane: str):
+        return type(f"Api_{endpoint}", (Api,), {"endpoint": endpoint, "lane": lane})
 
-    class Plan(Api):
-        fn = staticmethod(plan_request)
+    class Page(Guarded):
+        page = True
 
-    class Default(tornado.web.RequestHandler):
         def get(self):
-            self.write(default_inputs(cell))
-
-    class Page(tornado.web.RequestHandler):
-        def get(self):
+            # The cookie lets a reload of / (without ?token) in; SameSite=Strict and HttpOnly:
+            # other sites' requests do not carry it, and scripts cannot read it.
+            self.set_cookie(cookie_name, token, httponly=True, samesite="Strict", path="/")
             self.set_header("Content-Type", "text/html; charset=utf-8")
-            self.write((STATIC / "explore.html").read_text(encoding="utf-8"))
+            self.set_header("Cache-Control", "no-store")
+            meta = f'<meta name="transpressor-token" content="{token}">'  # token_urlsafe: no HTML escaping needed
+            html = (STATIC / "explore.html").read_text(encoding="utf-8").replace("<head>", "<head>\n" + meta, 1)
+            self.write(html)
 
-    class NoIcon(tornado.web.RequestHandler):
+    class NoIcon(Guarded):
+        needs_token = False
+
         def get(self):
             self.set_status(204)  # no favicon: an empty answer, not a 404 in the console
 
+    class Static(tornado.web.StaticFileHandler):
+        """Our scripts and meshcat's: no secret in them, but only under an allowed Host."""
+
+        def prepare(self):
+            host = (self.request.headers.get("Host") or "").lower()
+            if host not in allowed:
+                refuse(self, f"Host {host or '(none)'!r} is not allowed", as_json=False)
+
     static_dir = str(STATIC)
     meshcat_dir = str(meshcat_js_path().parent)
-    return tornado.web.Application([
+    def log(handler) -> None:
+        # Refusals and errors only, and never the query: it may hold the token.
+        status = handler.get_status()
+        if status >= 400:
+            logging.getLogger("tornado.access").warning(
+                "%d %s %s (%s)", status, handler.request.method, handler.request.path, handler.request.remote_ip)
+
+    app = tornado.web.Application([
         (r"/", Page),
-        (r"/api/solve", Solve),
-        (r"/api/path", Path),
-        (r"/api/plan", Plan),
-        (r"/api/default", Default),
+        (r"/api/solve", api("solve", "solve")),
+        (r"/api/path", api("path", "path")),
+        (r"/api/plan", api("plan", "plan")),
+        (r"/api/default", api("default", "solve")),
         (r"/favicon.ico", NoIcon),
-        (r"/meshcat/(main\.min\.js)", tornado.web.StaticFileHandler, {"path": meshcat_dir}),
-        (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": static_dir}),
-    ])
+        (r"/meshcat/(main\.min\.js)", Static, {"path": meshcat_dir}),
+        (r"/static/(.*)", Static, {"path": static_dir}),
+    ], log_function=log)
+    app.lanes = lanes
+    return app
+
+
+def make_lanes(path_queue: int = 8, plan_queue: int = 4) -> dict[str, Lane]:
+    """The explorer's lanes: ``solve`` (the pose solve and the defaults, in this process),
+    ``path`` (pair searches and path playbacks) and ``plan``, each in its own child process,
+    cancelled when their client goes away; at most ``*_queue`` requests wait in each."""
+    return {"solve": Lane("solve", 1, 16), "path": Lane("path", 1, path_queue, processes=True),
+            "plan": Lane("plan", 1, plan_queue, processes=True)}
 
 
 class ExplorerServer:
     """The explorer's HTTP server in a background thread (own event loop), on ``host`` only.
 
-    ``port=0`` picks a free port; ``url`` is where the page is. ``close()`` stops it.
+    ``port=0`` picks a free port. ``token``: the secret of every request (by default a new
+    ``secrets.token_urlsafe(32)``); ``url`` is the page's address with it
+    (``http://127.0.0.1:PORT/?token=...``), ``base_url`` the address without it.
+    ``allow_hosts``: more ``Host`` values to answer than the loopback names (see
+    :func:`allowed_hosts`). ``close()`` stops it and its worker processes.
     """
 
-    def __init__(self, host: str = LOOPBACK, port: int = 0, cell: Transpressor | None = None) -> None:
+    def __init__(self, host: str = LOOPBACK, port: int = 0, cell: Transpressor | None = None,
+                 token: str | None = None, allow_hosts: tuple[str, ...] = ()) -> None:
+        import secrets
+
         check_bindable(host)
         self.host = host
+        self.token = token or secrets.token_urlsafe(32)
         ready = threading.Event()
         self._error: BaseException | None = None
+        allow_hosts = tuple(allow_hosts)
+        allowed_hosts(1, host, allow_hosts)  # a bad --allow-host fails here, before listening
 
         def run():
             import tornado.httpserver
@@ -277,9 +631,18 @@ class ExplorerServer:
             asyncio.set_event_loop(self.loop)
             try:
                 sockets = tornado.netutil.bind_sockets(port, address=host)
-                self.server = tornado.httpserver.HTTPServer(make_app(cell))
-                self.server.add_sockets(sockets)
                 self.port = sockets[0].getsockname()[1]
+                self.allowed = allowed_hosts(self.port, host, allow_hosts)
+
+                async def setup():  # the lanes' semaphores belong to this loop
+                    self.lanes = make_lanes()
+                    for lane in self.lanes.values():
+                        lane.start(warm=lambda: _warm(cell))
+                    return make_app(cell, self.token, self.allowed, f"transpressor-explore-{self.port}", self.lanes)
+
+                self.app = self.loop.run_until_complete(setup())
+                self.server = tornado.httpserver.HTTPServer(self.app)
+                self.server.add_sockets(sockets)
             except BaseException as exc:
                 self._error = exc
                 ready.set()
@@ -293,16 +656,36 @@ class ExplorerServer:
         if self._error is not None:
             raise ValueError(f"cannot listen on {host}:{port}: {self._error}")
         shown = f"[{host}]" if ":" in host else host
-        self.url = f"http://{shown}:{self.port}/"
+        if host in ("0.0.0.0", "::"):
+            shown = LOOPBACK
+        self.base_url = f"http://{shown}:{self.port}/"
+        self.url = f"{self.base_url}?token={self.token}"
 
     def close(self) -> None:
         if self.thread.is_alive():
             self.loop.call_soon_threadsafe(self.server.stop)
             self.loop.call_soon_threadsafe(self.loop.stop)
             self.thread.join(5)
+        for lane in getattr(self, "lanes", {}).values():
+            lane.close()
 
     def __enter__(self) -> "ExplorerServer":
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m viz.explore --worker FD --parent-pid P``: a worker process of :class:`Lane`."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description="a worker process of the explorer (started by it)")
+    parser.add_argument("--worker", type=int, required=True, help="file descriptor of the job socket")
+    parser.add_argument("--parent-pid", type=int, required=True, help="end when this process ends")
+    a = parser.parse_args(argv)
+    _worker_main(a.worker, a.parent_pid)
+
+
+if __name__ == "__main__":
+    main()

@@ -18,8 +18,14 @@
     return parts.join("&");
   }
 
+  // The server's token (in the page it served): sent with every API call as a header, which
+  // no other site's page can add (an <img src> or a form cannot). The address bar drops it;
+  // a reload gets in with the cookie the page load set.
+  var TOKEN = document.querySelector('meta[name="transpressor-token"]').content;
+  if (location.search.indexOf("token=") >= 0) history.replaceState(null, "", location.pathname);
+
   function getJSON(url) {
-    return fetch(url).then(function (r) {
+    return fetch(url, { headers: { "X-Transpressor-Token": TOKEN }, credentials: "omit" }).then(function (r) {
       return r.json().then(function (body) {
         if (!r.ok) throw new Error(body.error || ("HTTP " + r.status));
         return body;
