@@ -39,8 +39,8 @@ def server():
     except queue.Empty:
         proc.kill()
         pytest.fail("the explorer printed no URL within 60 s")
-    assert line.startswith("explorer at http://127.0.0.1:"), line
-    yield proc, line.split()[2]
+    assert line.startswith("explorer at http://127.0.0.1:") and "/?token=" in line, line
+    yield proc, line.split()[2]  # the page's URL, with its token
     proc.terminate()
     proc.wait(10)
 
@@ -174,22 +174,57 @@ def test_bad_input_shows_a_message_and_the_server_keeps_running(page, server):
     page.fill("#pose-x", "20")
     page.wait_for_function("document.getElementById('message').textContent.includes('unreachable')", timeout=30000)
     assert _rows(page).count() == 0
-    url = server[1]
+    base, token = server[1].split("?token=")
+    auth = {"X-Transpressor-Token": token}
     with pytest.raises(urllib.error.HTTPError) as err:
-        urllib.request.urlopen(url + "api/solve?x=abc&y=0&z=1&roll=0&pitch=0&yaw=0&a2=3&d4=2&a5=0.5&d1=0")
+        urllib.request.urlopen(urllib.request.Request(base + "api/solve?x=abc&y=0&z=1&roll=0&pitch=0&yaw=0&a2=3&d4=2&a5=0.5&d1=0", headers=auth))
     assert err.value.code == 400 and "x must be a number" in json.load(err.value)["error"]
     assert server[0].poll() is None
-    assert json.load(urllib.request.urlopen(url + "api/default"))["a2"] == 3.0
+    assert json.load(urllib.request.urlopen(urllib.request.Request(base + "api/default", headers=auth)))["a2"] == 3.0
     page.errors.clear()  # the 400s above are logged by Chromium as failed loads, on purpose
     _reset(page)
 
 
+def test_the_page_needs_its_token_and_keeps_it_out_of_the_address_bar(page, browser, server):
+    base = server[1].split("?")[0]
+    # the page opened with the printed URL: the address bar drops the token, the API calls
+    # carry it (the table above filled), and a reload gets in with the page's cookie
+    assert page.url == base
+    page.reload()
+    page.wait_for_function("document.querySelectorAll('#solutions tr[data-ik]').length == 16", timeout=30000)
+    assert page.errors == []
+    # another browser context (no cookie) without the token gets nothing
+    other = browser.new_page()
+    try:
+        response = other.goto(base)
+        assert response.status == 403 and "no token" in other.content()
+        assert other.evaluate("fetch('/api/default').then(r => r.status)") == 403
+    finally:
+        other.close()
+
+
 def test_listens_on_loopback_only(server):
     proc, url = server
-    port = int(url.rsplit(":", 1)[1].strip("/"))
+    port = int(url.split("?")[0].rsplit(":", 1)[1].strip("/"))
     socks = [c for c in psutil.Process(proc.pid).net_connections("inet") if c.status == psutil.CONN_LISTEN]
     assert socks and {c.laddr.port for c in socks} == {port}, socks
     assert all(c.laddr.ip == "127.0.0.1" for c in socks), socks
+
+
+def test_worker_processes_end_with_the_explorer():
+    # the path and plan lanes' processes (killed to cancel work) die with a parent killed -9
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "transpressor.cli", "explore", "--port", "0", "--no-browser"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    try:
+        assert proc.stdout.readline().startswith("explorer at ")
+        workers = psutil.Process(proc.pid).children()
+        assert len(workers) == 2 and all("viz.explore" in " ".join(w.cmdline()) for w in workers)
+    finally:
+        proc.kill()
+        proc.wait(10)
+    _gone, alive = psutil.wait_procs(workers, timeout=10)
+    assert not alive, alive
 
 
 def test_screenshot_for_the_readme(page, tmp_path):

@@ -51,6 +51,15 @@ def test_start_url_carries_a_fresh_token():
         assert a.token != b.token and len(a.token) >= 40  # secrets.token_urlsafe(32)
 
 
+def test_cli_refuses_a_bad_allow_host_naming_it():
+    from click.testing import CliRunner
+
+    from transpressor.cli import main
+
+    r = CliRunner().invoke(main, ["explore", "--no-browser", "--port", "0", "--allow-host", "http://robot.lan"])
+    assert r.exit_code == 2 and "--allow-host" in r.output and "'http://robot.lan' must be a host name" in r.output
+
+
 def test_wrong_host_gets_403_even_with_the_token(server):
     # DNS rebinding: a page of evil.example whose name now resolves to 127.0.0.1 sends its own name
     for host in (f"evil.example:{server.port}", f"127.0.0.1:{server.port + 1}", "127.0.0.1", ""):
@@ -116,7 +125,7 @@ def test_allow_host_adds_a_name():
         assert request(s.port, f"/api/default?token={s.token}", host="alias:8000")[0] == 200
         assert request(s.port, f"/api/default?token={s.token}", host="alias:8001")[0] == 403
     assert allowed_hosts(8765) == {"127.0.0.1:8765", "localhost:8765", "[::1]:8765"}
-    for bad, msg in (("http://robot.lan", "host name or address"), ("::1", "in brackets"), ("robot.lan:http", "must be a number")):
+    for bad, msg in (("http://robot.lan", "host name or address"), ("::1", "in brackets"), ("robot.lan:http", "the port must be a number")):
         with pytest.raises(ValueError, match=msg):
             ExplorerServer(allow_hosts=(bad,))
 

@@ -50,9 +50,10 @@ def test_non_editable_install_serves_view_and_explore(tmp_path):
     assert "MeshCat.Viewer" in page and "TV.staticPage" in page
     proc = subprocess.Popen([exe, "explore", "--port", "0", "--no-browser"], stdout=subprocess.PIPE, text=True, env=env, cwd=work)
     try:
-        url = proc.stdout.readline().split()[2]
-        for path in ("", "static/explore.js", "static/viewer.js", "meshcat/main.min.js"):
-            with urllib.request.urlopen(url + path, timeout=30) as resp:
+        url = proc.stdout.readline().split()[2]  # http://127.0.0.1:PORT/?token=...
+        base = url.split("?")[0]
+        for path in (url[len(base):], "static/explore.js", "static/viewer.js", "meshcat/main.min.js"):
+            with urllib.request.urlopen(base + path, timeout=30) as resp:
                 assert resp.status == 200 and len(resp.read()) > 1000, path
     finally:
         proc.terminate()

@@ -388,10 +388,14 @@ def explore(robot: Transpressor, port: int, no_browser: bool, host: str | None, 
     import time
     import webbrowser
 
-    from viz.explore import ExplorerServer
+    from viz.explore import ExplorerServer, allowed_hosts
     from viz.server import LOOPBACK, exposure_warning
 
     host = host or LOOPBACK
+    try:
+        allowed_hosts(port, host, allow_hosts)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="--allow-host") from None
     try:
         server = ExplorerServer(host, port, cell=None if robot == Transpressor() else robot, allow_hosts=allow_hosts)
     except ValueError as exc:

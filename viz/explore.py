@@ -254,15 +254,15 @@ def allowed_hosts(port: int, host: str = LOOPBACK, extra: tuple[str, ...] = ()) 
     for e in extra:
         e = str(e).strip().lower()
         if not e or "/" in e or e.startswith(("http:", "https:")):
-            raise ValueError(f"--allow-host must be a host name or address with an optional :port, got {e!r}")
+            raise ValueError(f"allowed host {e!r} must be a host name or address with an optional :port")
         if e.startswith("["):
             has_port = "]:" in e
         elif e.count(":") > 1:
-            raise ValueError(f"--allow-host: write an IPv6 address in brackets ([::1]:8765), got {e!r}")
+            raise ValueError(f"allowed host {e!r}: write an IPv6 address in brackets ([::1]:8765)")
         else:
             has_port = ":" in e
         if has_port and not e.rsplit(":", 1)[1].isdigit():
-            raise ValueError(f"--allow-host: the port of {e!r} must be a number")
+            raise ValueError(f"allowed host {e!r}: the port must be a number")
         out.add(e if has_port else f"{e}:{port}")
     return frozenset(out)
 
