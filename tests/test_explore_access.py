@@ -204,8 +204,11 @@ def test_disconnecting_clients_cancel_their_plans_and_a_solve_answers_within_2_s
     # 478 s (one worker thread, no cancellation). A certified plan of this move takes minutes here.
     with ExplorerServer() as s:
         lane = s.lanes["plan"]
+        assert api(s, "solve", POSE)[0] == 200  # the kernels loaded
+        # The baseline: a solve of a new pose (no cache) with no plan running. A shared machine's
+        # load varies 10x: 2 s is the bound on an idle machine, 3 baselines on a loaded one.
         t = time.monotonic()
-        assert api(s, "solve", POSE)[0] == 200  # a baseline solve (kernels loaded)
+        assert api(s, "solve", {**POSE, "x": "0.2"})[0] == 200
         baseline = time.monotonic() - t
         plan = {**MOVE, "certify": "1"}
         running = _client(s, "plan", plan)
@@ -239,3 +242,37 @@ def test_disconnecting_clients_cancel_their_plans_and_a_solve_answers_within_2_s
         assert _wait(lambda: lane.running == 0 and lane.waiting == 0, 20)
         assert all(not psutil.pid_exists(p) for p in lane.killed_pids)
         assert _wait(lambda: len(lane.pids) == 1 and psutil.pid_exists(lane.pids[0]), 10)  # a spare, ready
+
+
+def _upgrade(port, target, host=None, headers=None):
+    """A websocket handshake (status 101 if accepted)."""
+    return request(port, target, {"Upgrade": "websocket", "Connection": "Upgrade", "Sec-WebSocket-Version": "13",
+                                  "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", **(headers or {})}, host=host)[0]
+
+
+def test_live_meshcat_server_checks_host_origin_and_token():
+    from urllib.parse import urlsplit
+
+    from viz.server import ViewerServer, host_allowed
+
+    with ViewerServer() as v:
+        url = urlsplit(v.web_url)
+        port, token = url.port, url.query.removeprefix("token=")
+        assert url.path == "/static/" and len(token) >= 40
+        me = f"127.0.0.1:{port}"
+        # the scene (websocket at /) needs the token: as the page's cookie or as ?token=
+        assert _upgrade(port, "/") == 403
+        assert _upgrade(port, "/?token=wrong") == 403
+        assert _upgrade(port, f"/?token={token}", headers={"Origin": f"http://{me}"}) == 101
+        status, headers, _ = request(port, f"/static/?token={token}")
+        cookie = headers["Set-Cookie"].split(";")[0]
+        assert status == 200 and "HttpOnly" in headers["Set-Cookie"] and "SameSite=Strict" in headers["Set-Cookie"]
+        assert _upgrade(port, "/", headers={"Cookie": cookie, "Origin": f"http://{me}"}) == 101
+        # another site's page: refused even with the cookie its browser would attach
+        assert _upgrade(port, "/", headers={"Cookie": cookie, "Origin": "http://evil.example"}) == 403
+        # DNS rebinding: a wrong Host, even with the token
+        assert _upgrade(port, f"/?token={token}", host=f"evil.example:{port}") == 403
+        assert request(port, "/static/", host=f"evil.example:{port}")[0] == 403
+    assert host_allowed("localhost:7000", 7000, "127.0.0.1") and not host_allowed("localhost:7001", 7000, "127.0.0.1")
+    assert not host_allowed("10.0.0.5:7000", 7000, "127.0.0.1") and host_allowed("10.0.0.5:7000", 7000, "0.0.0.0")
+    assert not host_allowed("evil.example:7000", 7000, "0.0.0.0")

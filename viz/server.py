@@ -11,6 +11,9 @@ child started by :class:`ViewerServer`:
 - the child ends with its parent: ``prctl(PR_SET_PDEATHSIG, SIGTERM)`` (Linux, set by the
   child itself, so no ``preexec_fn`` runs between fork and exec) and, everywhere, a watchdog
   that stops it once its parent pid changes (the parent died and it was re-parented);
+- requests are checked as the explorer's (:func:`host_allowed`, :func:`_guarded_app`): a
+  ``Host`` of this server (DNS rebinding), an ``Origin`` of this server for the websocket,
+  and a token for the scene: ``web_url`` ends with ``?token=...`` (a new secret per server);
 - the parent stops it with :meth:`ViewerServer.close`, :func:`stop_all` (also at exit), or
   :func:`ending_with_signals`, which turns SIGTERM/SIGHUP into ``SystemExit`` so the
   ``finally`` clauses run, as Ctrl-C does with ``KeyboardInterrupt``.
@@ -55,7 +58,7 @@ def exposure_warning(host: str) -> str | None:
         return None
     return (
         f"warning: the viewer listens on {host}: it is reachable from other machines "
-        "(anyone who can connect sees the scene; there is no authentication)"
+        "(anyone who has the printed URL sees the scene: its token travels in clear over HTTP)"
     )
 
 
@@ -189,15 +192,84 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(0)
 
 
+def host_allowed(header: str, port: int, bound: str) -> bool:
+    """Whether a request's ``Host`` header names this server: a loopback name at ``port``
+    (``127.0.0.1``, ``localhost``, ``[::1]``), the address it is bound to, or, when bound off
+    loopback, any IP address at ``port``. Names are refused: a page whose name an attacker
+    rebinds to 127.0.0.1 (DNS rebinding) sends its own name, never an address."""
+    header = (header or "").lower()
+    name, sep, p = header.rpartition(":")
+    if not sep or p != str(port) or (name.count(":") and not name.startswith("[")):
+        return False
+    if name in ("127.0.0.1", "localhost", "[::1]", f"[{bound}]" if ":" in bound else bound):
+        return True
+    if is_loopback(bound):
+        return False
+    try:
+        ipaddress.ip_address(name.strip("[]"))
+        return True
+    except ValueError:
+        return False
+
+
+def _guarded_app(bridge, host: str, token: str):
+    """meshcat's application (viewer files at ``/static/``, the scene's websocket at ``/``) with
+    the explorer's checks: a ``Host`` of this server (:func:`host_allowed`), an ``Origin`` of
+    this server for the websocket, and the token for the websocket (the scene): the page
+    ``/static/?token=...`` sets it as a cookie (HttpOnly, SameSite=Strict) that meshcat's
+    viewer script sends with its websocket, a script may pass ``?token=`` itself."""
+    import hmac
+    from urllib.parse import urlsplit
+
+    import tornado.web
+    from meshcat.servers.zmqserver import VIEWER_HTML, VIEWER_ROOT, StaticFileHandlerNoCache, WebSocketHandler
+
+    def port_of(handler) -> int:
+        return handler.request.connection.stream.socket.getsockname()[1]
+
+    def cookie_name(handler) -> str:
+        return f"transpressor-meshcat-{port_of(handler)}"
+
+    def right(value) -> bool:
+        return bool(value) and hmac.compare_digest(value.encode(), token.encode())
+
+    class Static(StaticFileHandlerNoCache):
+        def prepare(self):
+            if not host_allowed(self.request.host, port_of(self), host):
+                raise tornado.web.HTTPError(403, "Host not allowed")
+            if right(self.get_query_argument("token", None)):
+                self.set_cookie(cookie_name(self), token, httponly=True, samesite="Strict", path="/")
+
+    class Scene(WebSocketHandler):
+        def prepare(self):
+            if not host_allowed(self.request.host, port_of(self), host):
+                raise tornado.web.HTTPError(403, "Host not allowed")
+            if not (right(self.get_query_argument("token", None)) or right(self.get_cookie(cookie_name(self)))):
+                raise tornado.web.HTTPError(403, "no token: open the URL printed with its token")
+
+        def check_origin(self, origin: str) -> bool:  # a page of this server only
+            return host_allowed(urlsplit(origin).netloc, port_of(self), host)
+
+    return tornado.web.Application([
+        (r"/static/(.*)", Static, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
+        (r"/", Scene, {"bridge": bridge}),
+    ])
+
+
 def _serve(host: str, parent_pid: int | None) -> None:
+    import secrets
+
     import tornado.ioloop
     from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
+    token = secrets.token_urlsafe(32)
+
     class Bridge(ZMQWebSocketBridge):
-        """meshcat's bridge with its HTTP/websocket server bound to ``host``."""
+        """meshcat's bridge with its HTTP/websocket server bound to ``host``, behind the checks
+        of :func:`_guarded_app`."""
 
         def make_app(self):
-            app = super().make_app()
+            app = _guarded_app(self, host, token)
             listen = app.listen
             # meshcat calls app.listen(port, **ssl_kwargs) while it looks for a free port.
             app.listen = lambda port, **kw: listen(port, address=host, **kw)
@@ -211,6 +283,7 @@ def _serve(host: str, parent_pid: int | None) -> None:
     if host not in ("0.0.0.0", "::"):
         shown = f"[{host}]" if ":" in host else host  # an IPv6 literal in a URL
         bridge.web_url = bridge.web_url.replace(f"//{LOOPBACK}:", f"//{shown}:", 1)
+    bridge.web_url += f"?token={token}"  # meshcat answers its "url" command with this too
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     # Nothing more reaches the parent's pipes, which it closes now: meshcat logs every websocket.
