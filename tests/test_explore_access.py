@@ -12,7 +12,7 @@ import psutil
 import pytest
 
 from transpressor.validation import bounded_number
-from viz.explore import ExplorerServer, allowed_hosts, default_inputs
+from viz.explore import ExplorerServer, HostCheck, allowed_hosts, default_inputs
 
 POSE = {k: repr(v) for k, v in default_inputs().items()}  # the paper's pose and design
 END = {"end_" + k: POSE[k] for k in ("x", "y", "z", "roll", "pitch", "yaw")}
@@ -125,9 +125,32 @@ def test_allow_host_adds_a_name():
         assert request(s.port, f"/api/default?token={s.token}", host="alias:8000")[0] == 200
         assert request(s.port, f"/api/default?token={s.token}", host="alias:8001")[0] == 403
     assert allowed_hosts(8765) == {"127.0.0.1:8765", "localhost:8765", "[::1]:8765"}
+    # listening on every interface (after its warning): other machines may use an address, never a name
+    wide, local = HostCheck(allowed_hosts(8765, "0.0.0.0"), 8765, "0.0.0.0"), HostCheck(allowed_hosts(8765), 8765, "127.0.0.1")
+    assert "10.1.2.3:8765" in wide and "10.1.2.3:8765" not in local and "[fe80::1]:8765" in wide
+    assert "evil.example:8765" not in wide and "10.1.2.3:8766" not in wide and "localhost:8765" in local
     for bad, msg in (("http://robot.lan", "host name or address"), ("::1", "in brackets"), ("robot.lan:http", "the port must be a number")):
         with pytest.raises(ValueError, match=msg):
             ExplorerServer(allow_hosts=(bad,))
+
+
+def test_the_command_lines_cell_reaches_the_worker_processes():
+    # path and plan run in child processes: the cell (tool, base) travels with each job
+    from transpressor import Transpressor
+    from transpressor.poses import pose_from_xyz_rpy
+
+    cell = Transpressor(tool=pose_from_xyz_rpy([0, 0, 0.2], [0, 0, 0.4]), base=pose_from_xyz_rpy([0.5, -0.3, 0.1], [0, 0, 0.6]))
+    with ExplorerServer(cell=cell) as s:
+        args = {k: repr(v) for k, v in default_inputs(cell).items()}
+        status, body = api(s, "solve", args)
+        assert status == 200 and body["meta"]["count"] == 16
+        classes = [x["class"] for x in body["meta"]["solutions"]]
+        j = next(k for k in range(16) if classes[k] != classes[0])
+        status, body = api(s, "path", {**args, "i": "0", "j": str(j)})
+        assert status == 200 and body["status"] == "impossible" and "opposite signs" in body["reason"]
+        assert body["reason"] == api(s, "solve", args)[1]["pairs"][0][j]["reason"]  # the same verdict in-process
+        status, body = api(s, "path", {**args, "i": "0", "j": "0"})
+        assert status == 400 and body["error"] == "i and j must name two different solutions, got 0 twice"
 
 
 def test_end_x_1e308_is_a_400_naming_it_not_nan_geometry(server):

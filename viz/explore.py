@@ -50,7 +50,7 @@ from transpressor.validation import bounded_number, index_pair
 from .page import STATIC, encode_commands, meshcat_js_path
 from .record import commands_of, recording_viewer
 from .scene import path_scene, plan_scene, show_solutions
-from .server import LOOPBACK, check_bindable
+from .server import LOOPBACK, check_bindable, host_allowed
 
 POSE_FIELDS = ("x", "y", "z", "roll", "pitch", "yaw")
 DESIGN_FIELDS = ("a2", "d4", "a5", "d1")
@@ -267,7 +267,20 @@ def allowed_hosts(port: int, host: str = LOOPBACK, extra: tuple[str, ...] = ()) 
     return frozenset(out)
 
 
-def access_problem(headers, query_token: str | None, allowed: frozenset[str], token: str, cookie: str | None,
+class HostCheck(frozenset):
+    """:func:`allowed_hosts`, and, when the server listens off loopback (``bound``), any IP
+    address at ``port`` (:func:`viz.server.host_allowed`): a rebound name is never an address."""
+
+    def __new__(cls, names, port: int, bound: str):
+        self = super().__new__(cls, names)
+        self.port, self.bound = port, bound
+        return self
+
+    def __contains__(self, host) -> bool:
+        return super().__contains__(host) or host_allowed(host, self.port, self.bound)
+
+
+def access_problem(headers, query_token: str | None, allowed, token: str, cookie: str | None,
                    page: bool = False, needs_token: bool = True) -> str | None:
     """Why a request is refused (403), or ``None``: its ``Host`` is not in ``allowed``, its
     ``Origin`` is another site, it comes from another site's page (``Sec-Fetch-Site``), or it
@@ -279,7 +292,7 @@ def access_problem(headers, query_token: str | None, allowed: frozenset[str], to
     import hmac
 
     host = (headers.get("Host") or "").lower()
-    if host not in allowed:
+    if host not in allowed:  # ``allowed``: a set, or a :class:`HostCheck`
         return f"Host {host or '(none)'!r} is not allowed (allowed: {', '.join(sorted(allowed))}; more with --allow-host)"
     origin = headers.get("Origin")
     if origin is not None and origin.lower().removeprefix("http://") not in allowed:
@@ -335,7 +348,7 @@ class _Worker:
         """Run job ``name`` (blocking: from a thread); ``("ok", result)``, ``("value", message)``,
         ``("internal", message)`` or ``("gone", message)`` when the process ended."""
         try:
-            self.conn.send((name, args, cell))
+            self.conn.send((name, args, None if cell is None else _init_fields(cell)))
             return self.conn.recv()
         except (EOFError, OSError):
             code = self.proc.wait()
@@ -441,7 +454,28 @@ def _warm(cell: Transpressor | None) -> None:
         pass
 
 
+@lru_cache(maxsize=4)
+def _cell_cached(key: bytes) -> Transpressor:
+    import pickle
+
+    return Transpressor(**pickle.loads(key))
+
+
+def _cell(**fields) -> Transpressor:
+    """The command line's robot in a worker, built once per worker (its caches key on it)."""
+    import pickle
+
+    return _cell_cached(pickle.dumps(fields))
+
+
 JOBS = {"solve": solve, "path": path, "plan": plan_request, "default": lambda args, cell: default_inputs(cell)}
+
+
+def _init_fields(robot: Transpressor) -> dict:
+    """The constructor's arguments of ``robot``. A worker rebuilds the cell with them rather than
+    unpickling it: an unpickled robot's arrays lose their read-only flag, a type the compiled
+    kernels were not cached for (the first call would compile them for minutes)."""
+    return {f.name: getattr(robot, f.name) for f in dataclasses.fields(robot) if f.init}
 
 
 def _worker_main(fd: int, parent_pid: int) -> None:
@@ -457,10 +491,11 @@ def _worker_main(fd: int, parent_pid: int) -> None:
     conn = Connection(fd)
     while True:
         try:
-            name, args, cell = conn.recv()
+            name, args, fields = conn.recv()
         except (EOFError, OSError):
             os._exit(0)
         try:
+            cell = None if fields is None else _cell(**fields)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # the page shows results and errors, not the server's stderr
                 out = ("ok", JOBS[name](args, cell))
@@ -632,7 +667,7 @@ class ExplorerServer:
             try:
                 sockets = tornado.netutil.bind_sockets(port, address=host)
                 self.port = sockets[0].getsockname()[1]
-                self.allowed = allowed_hosts(self.port, host, allow_hosts)
+                self.allowed = HostCheck(allowed_hosts(self.port, host, allow_hosts), self.port, host)
 
                 async def setup():  # the lanes' semaphores belong to this loop
                     self.lanes = make_lanes()
