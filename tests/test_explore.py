@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import threading
+import time
 import urllib.error
 import urllib.request
 from pathlib import Path
@@ -201,6 +202,28 @@ def test_the_page_needs_its_token_and_keeps_it_out_of_the_address_bar(page, brow
         assert other.evaluate("fetch('/api/default').then(r => r.status)") == 403
     finally:
         other.close()
+
+
+def test_a_plan_the_page_gives_up_is_stopped_on_the_server(page, server):
+    # A certified plan takes minutes here; a new input makes its answer moot: the page aborts
+    # the request, and the server kills the process that was computing it.
+    workers = {c.pid for c in psutil.Process(server[0].pid).children()}
+    assert len(workers) == 2
+    page.check("#plan-certify")
+    page.click("#plan")
+    page.wait_for_function("document.getElementById('plan-info').textContent.startsWith('planning')", timeout=10000)
+    page.wait_for_timeout(1500)  # the request reaches the plan lane's process
+    page.fill("#pose-z", "2.3")
+    page.wait_for_function("document.getElementById('summary').textContent.includes('2.3')", timeout=60000)
+    end = time.monotonic() + 30
+    while time.monotonic() < end and workers <= {c.pid for c in psutil.Process(server[0].pid).children()}:
+        time.sleep(0.1)
+    now = {c.pid for c in psutil.Process(server[0].pid).children()}
+    assert len(workers - now) == 1 and len(now) == 2, (workers, now)  # one killed, a spare started
+    assert page.locator("#plan-info").text_content() == ""
+    page.uncheck("#plan-certify")
+    assert page.errors == []
+    _reset(page)
 
 
 def test_listens_on_loopback_only(server):

@@ -23,8 +23,22 @@ API (``GET``, query parameters; errors are ``{"error": message}`` with status 40
   when feasible, the playback (``"path"``, :func:`viz.scene.plan_scene`) and its ``"commands"``.
 - ``/api/default``: the paper's pose and design as input values.
 
-All computing runs on one worker thread, so the server answers while a path is searched and
-the solver's state is never shared between threads.
+Every number is checked by :func:`check_args` before any work is queued (finite, within
+:data:`BOUNDS`; unknown parameters refused): one-line ``{"error"}`` with status 400.
+
+Access (as Jupyter and Bokeh do, :func:`access_problem`): requests whose ``Host`` is not this
+server's (:func:`allowed_hosts`, DNS rebinding) or whose ``Origin`` is another site get 403,
+and so does any request without the token, a ``secrets.token_urlsafe(32)`` made at start-up
+and printed in the page's URL ``http://127.0.0.1:PORT/?token=...``. The page receives it in
+its HTML and sends it with each API call as the ``X-Transpressor-Token`` header (scripts may
+use ``?token=``); opening the page also sets an HttpOnly, SameSite=Strict cookie, which lets
+a reload of ``/`` in but is never taken by the API: so no other page (an ``<img src>``, a
+form, a page of ``localhost:another-port``) can make the server work.
+
+Work runs in :class:`Lane` s with bounded queues (503 ``busy`` beyond): the pose solve on a
+thread of this process, pair searches and plans each in its own child process, which is
+killed when the request's client goes away (``on_connection_close``), so a solve never waits
+behind a plan and abandoned plans do not pile up.
 """
 
 from __future__ import annotations

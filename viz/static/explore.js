@@ -24,8 +24,8 @@
   var TOKEN = document.querySelector('meta[name="transpressor-token"]').content;
   if (location.search.indexOf("token=") >= 0) history.replaceState(null, "", location.pathname);
 
-  function getJSON(url) {
-    return fetch(url, { headers: { "X-Transpressor-Token": TOKEN }, credentials: "omit" }).then(function (r) {
+  function getJSON(url, signal) {
+    return fetch(url, { headers: { "X-Transpressor-Token": TOKEN }, credentials: "omit", signal: signal }).then(function (r) {
       return r.json().then(function (body) {
         if (!r.ok) throw new Error(body.error || ("HTTP " + r.status));
         return body;
@@ -37,6 +37,7 @@
 
   function solve() {
     var token = ++state.token, q = query();
+    if (planAbort) { abortPlan(); planInfo("", false); }
     stopPath();
     message("solving\u2026", true);
     getJSON("/api/solve?" + q).then(function (res) {
@@ -221,20 +222,28 @@
     $("plan-start").textContent = planStart() === "any" ? "from any IKS (click a row to start from it)" : "from IKS " + state.selected;
   }
   function planInfo(text, bad) { var d = $("plan-info"); d.textContent = text; d.classList.toggle("bad", !!bad); }
+  // A plan whose answer the page would no longer show is aborted: its connection closes and
+  // the server stops that work (a certified plan can take minutes).
+  var planAbort = null;
+  function abortPlan() { if (planAbort) { planAbort.abort(); planAbort = null; } }
   function runPlan() {
+    abortPlan();
+    var ctl = planAbort = new AbortController();
+    function done() { if (planAbort === ctl) planAbort = null; }
     var token = state.token, certify = $("plan-certify").checked, parts = [state.query || query()];
     for (var k in END) parts.push(k + "=" + encodeURIComponent($(END[k]).value));
     parts.push("start=" + planStart());
     if (certify) parts.push("certify=1");
     planInfo("planning (" + (certify ? "certifying every step" : "steps sampled") + ")\u2026", false);
-    getJSON("/api/plan?" + parts.join("&")).then(function (res) {
+    getJSON("/api/plan?" + parts.join("&"), ctl.signal).then(function (res) {
+      done();
       if (token !== state.token) return;
       if (!res.feasible) { planInfo("no plan: " + res.reason + "\n" + res.summary, true); return; }
       enterPlayback(res);
       state.player = TV.playPlan(viewer, res.path, $("path-title"), $("plan-segments"), $("detj-plot"), $("detj-readout"));
       planInfo(res.reason + "; follow steps " + (res.steps === "certified" ? "certified where proven" : "sampled, not certified") +
                ", reconfigurations certified; plan certified: " + res.certified, false);
-    }).catch(function (e) { planInfo("error: " + e.message, true); });
+    }).catch(function (e) { done(); if (e.name !== "AbortError") planInfo("error: " + e.message, true); });
   }
   $("plan").addEventListener("click", runPlan);
 
