@@ -113,6 +113,10 @@ def test_right_token_gets_200_and_the_page_keeps_it(server):
     assert headers["X-Frame-Options"] == "DENY"  # no other page frames it
     # a reload of / without the token gets in with the cookie
     assert request(port, "/", {"Cookie": f"transpressor-explore-{port}={server.token}"})[0] == 200
+    # but not a navigation started by another page of the site (localhost:another-port)
+    status, _, body = request(port, "/", {"Cookie": f"transpressor-explore-{port}={server.token}", "Sec-Fetch-Site": "same-site"})
+    assert status == 403 and "no token" in body
+    assert request(port, f"/?token={server.token}", {"Sec-Fetch-Site": "cross-site"})[0] == 200  # a link with the token
     status, body = api(server, "solve", POSE)
     assert status == 200 and body["meta"]["count"] == 16
     status, _, body = request(port, "/api/solve?" + urlencode({**POSE, "token": server.token}))
@@ -235,16 +239,16 @@ def test_disconnecting_clients_cancel_their_plans_and_a_solve_answers_within_2_s
         baseline = time.monotonic() - t
         plan = {**MOVE, "certify": "1"}
         running = _client(s, "plan", plan)
-        assert _wait(lambda: lane.running == 1)
+        assert _wait(lambda: lane.running == 1), (lane.running, lane.waiting)
         worker = lane.pids[0] if lane.pids else None
         gone = [_client(s, "plan", {**plan, "end_y": f"{0.01 * k}"}) for k in range(1, 4)]
-        assert _wait(lambda: lane.waiting == 3)
+        assert _wait(lambda: lane.waiting == 3), (lane.running, lane.waiting)
         for c in gone:  # these go away while waiting: they leave the queue
             c.close()
-        assert _wait(lambda: lane.waiting == 0, 10)
+        assert _wait(lambda: lane.waiting == 0, 10), (lane.running, lane.waiting)
         # a full queue answers 503 at once rather than piling work up
         queued = [_client(s, "plan", {**plan, "end_y": f"{0.02 * k}"}) for k in range(1, 5)]
-        assert _wait(lambda: lane.waiting == 4)
+        assert _wait(lambda: lane.waiting == 4), (lane.running, lane.waiting)
         status, body = api(s, "plan", plan, timeout=10)
         assert status == 503 and body["error"].startswith("busy: 4 /api/plan requests are already waiting")
         # while a plan runs and four wait, a solve of another pose answers within 2 s
@@ -252,19 +256,24 @@ def test_disconnecting_clients_cancel_their_plans_and_a_solve_answers_within_2_s
         status, body = api(s, "solve", {**POSE, "x": "0.3"}, timeout=30)
         elapsed = time.monotonic() - t
         assert status == 200 and body["meta"]["count"] > 0
-        print(f"solve while plans run: {elapsed:.3f} s (baseline solve {baseline:.3f} s)")
-        assert elapsed < max(2.0, 3 * baseline), (elapsed, baseline)
         # the running plan's client goes away: its process is killed, the next (waiting) one
         # starts, and goes the same way with its client
         killed_before = lane.cancelled
         running.close()
-        assert _wait(lambda: lane.cancelled == killed_before + 1, 10)
+        assert _wait(lambda: lane.cancelled == killed_before + 1, 10), (lane.cancelled, killed_before)
         assert worker is not None and not psutil.pid_exists(worker)
         for c in queued:
             c.close()
-        assert _wait(lambda: lane.running == 0 and lane.waiting == 0, 20)
+        assert _wait(lambda: lane.running == 0 and lane.waiting == 0, 20), (lane.running, lane.waiting)
         assert all(not psutil.pid_exists(p) for p in lane.killed_pids)
         assert _wait(lambda: len(lane.pids) == 1 and psutil.pid_exists(lane.pids[0]), 10)  # a spare, ready
+        # the solve's time against a solve with no plan, before and after (the load of a shared
+        # machine drifts): in the audit, it waited 478 s
+        t = time.monotonic()
+        assert api(s, "solve", {**POSE, "x": "0.25"})[0] == 200
+        after = time.monotonic() - t
+        print(f"solve while plans run: {elapsed:.3f} s (alone: {baseline:.3f} s before, {after:.3f} s after)")
+        assert elapsed < max(2.0, 3 * max(baseline, after)), (elapsed, baseline, after)
 
 
 def _upgrade(port, target, host=None, headers=None):

@@ -51,6 +51,7 @@ import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
+from html import escape as html_escape
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -316,7 +317,10 @@ def access_problem(headers, query_token: str | None, allowed, token: str, cookie
     site = headers.get("Sec-Fetch-Site")
     if not page and site in ("cross-site", "same-site"):
         return f"a request from another site's page ({site}) is refused"
-    given = [t for t in (headers.get(TOKEN_HEADER), query_token, cookie if page else None) if t]
+    # The cookie lets in a reload or a bookmark, not a navigation started by another page (a
+    # page of localhost:another-port is same-site and its browser would attach the cookie).
+    ambient = cookie if page and site not in ("cross-site", "same-site") else None
+    given = [t for t in (headers.get(TOKEN_HEADER), query_token, ambient) if t]
     if not any(hmac.compare_digest(t.encode(), token.encode()) for t in given):
         what = "a wrong token" if given else "no token"
         return (f"{what}: open the URL printed by `transpressor explore` (http://127.0.0.1:PORT/?token=...)"
@@ -601,9 +605,9 @@ def make_app(cell: Transpressor | None = None, token: str = "", allowed: frozens
             self.set_cookie(cookie_name, token, httponly=True, samesite="Strict", path="/")
             self.set_header("Content-Type", "text/html; charset=utf-8")
             self.set_header("Cache-Control", "no-store")
-            meta = f'<meta name="transpressor-token" content="{token}">'  # token_urlsafe: no HTML escaping needed
-            html = (STATIC / "explore.html").read_text(encoding="utf-8").replace("<head>", "<head>\n" + meta, 1)
-            self.write(html)
+            meta = f'<meta name="transpressor-token" content="{html_escape(token)}">'
+            page = (STATIC / "explore.html").read_text(encoding="utf-8").replace("<head>", "<head>\n" + meta, 1)
+            self.write(page)
 
     class NoIcon(Guarded):
         needs_token = False
