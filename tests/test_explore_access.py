@@ -299,6 +299,8 @@ def test_live_meshcat_server_checks_host_origin_and_token():
         status, headers, _ = request(port, f"/static/?token={token}")
         cookie = headers["Set-Cookie"].split(";")[0]
         assert status == 200 and "HttpOnly" in headers["Set-Cookie"] and "SameSite=Strict" in headers["Set-Cookie"]
+        # the page's websocket carries the page's ?token= too (no cookie in another site's iframe)
+        assert 'viewer.connect("ws://" + location.host + "/" + location.search)' in request(port, f"/static/?token={token}")[2]
         assert _upgrade(port, "/", headers={"Cookie": cookie, "Origin": f"http://{me}"}) == 101
         # another site's page: refused even with the cookie its browser would attach
         assert _upgrade(port, "/", headers={"Cookie": cookie, "Origin": "http://evil.example"}) == 403

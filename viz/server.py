@@ -28,6 +28,7 @@ import argparse
 import atexit
 import contextlib
 import ipaddress
+import re
 import os
 import signal
 import socket
@@ -240,6 +241,19 @@ def _guarded_app(bridge, host: str, token: str):
             if right(self.get_query_argument("token", None)):
                 self.set_cookie(cookie_name(self), token, httponly=True, samesite="Strict", path="/")
 
+    class Page(tornado.web.RequestHandler):
+        """meshcat's page, its websocket given the page's own query (``?token=...``): so it
+        connects without the cookie too, e.g. in a notebook's iframe of another site."""
+
+        prepare = Static.prepare
+
+        def get(self, _name=None):
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.set_header("Cache-Control", "no-store")
+            with open(os.path.join(VIEWER_ROOT, VIEWER_HTML), encoding="utf-8") as f:
+                page = f.read()
+            self.write(page.replace("viewer.connect();", 'viewer.connect("ws://" + location.host + "/" + location.search);', 1))
+
     class Scene(WebSocketHandler):
         def prepare(self):
             if not host_allowed(self.request.host, port_of(self), host):
@@ -251,6 +265,7 @@ def _guarded_app(bridge, host: str, token: str):
             return host_allowed(urlsplit(origin).netloc, port_of(self), host)
 
     return tornado.web.Application([
+        (rf"/static/({re.escape(VIEWER_HTML)})?", Page),
         (r"/static/(.*)", Static, {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML}),
         (r"/", Scene, {"bridge": bridge}),
     ])
