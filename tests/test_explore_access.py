@@ -310,3 +310,26 @@ def test_live_meshcat_server_checks_host_origin_and_token():
     assert host_allowed("localhost:7000", 7000, "127.0.0.1") and not host_allowed("localhost:7001", 7000, "127.0.0.1")
     assert not host_allowed("10.0.0.5:7000", 7000, "127.0.0.1") and host_allowed("10.0.0.5:7000", 7000, "0.0.0.0")
     assert not host_allowed("evil.example:7000", 7000, "0.0.0.0")
+
+
+def test_a_worker_that_dies_is_an_internal_error_and_is_replaced():
+    import os
+    import signal
+
+    with ExplorerServer() as s:
+        lane = s.lanes["plan"]
+        c = _client(s, "plan", {**MOVE, "certify": "1"})
+        assert _wait(lambda: lane.running == 1), (lane.running, lane.waiting)
+        os.kill(lane.pids[0], signal.SIGKILL)  # e.g. the kernel's OOM killer
+        c.settimeout(30)
+        answer = b""
+        while b"}" not in answer:
+            answer += c.recv(65536)
+        c.close()
+        head, body = answer.split(b"\r\n\r\n", 1)
+        assert head.startswith(b"HTTP/1.1 500")
+        assert json.loads(body) == {"error": "internal error: the worker process ended (exit code -9)"}
+        assert _wait(lambda: len(lane.pids) == 1 and psutil.pid_exists(lane.pids[0]), 10)  # a new one
+        assert lane.cancelled == 0 and lane.running == 0
+        status, body = api(s, "plan", {**MOVE, "end_x": "1e6"})  # and it works
+        assert status == 200 and body["reason"] == "the end pose is out of reach: it has no IKS"

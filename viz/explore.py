@@ -333,6 +333,10 @@ class Busy(Exception):
     """A lane's queue is full (status 503)."""
 
 
+class WorkerError(Exception):
+    """A job failed in a worker process (a bug, or the process died): status 500."""
+
+
 class _Worker:
     """A child process (``python -m viz.explore --worker``) running jobs one at a time over a
     socket pair; killing it cancels the job it runs. It ends with its parent (see
@@ -431,29 +435,31 @@ class Lane:
             self._busy.add(worker)
             try:
                 kind, value = await loop.run_in_executor(self._threads, worker.call, name, args, cell)
-            except asyncio.CancelledError:  # the client went away: stop its work now
+            except BaseException as exc:  # asyncio.CancelledError: the client went away; stop its work now
                 self._busy.discard(worker)
-                self.cancelled += 1
-                self.killed_pids.append(worker.pid)
-                worker.kill()
-                if not self._closed:
-                    self.start()
+                if isinstance(exc, asyncio.CancelledError):
+                    self.cancelled += 1
+                    self.killed_pids = [*self.killed_pids[-99:], worker.pid]
+                self._replace(worker)
                 raise
             self._busy.discard(worker)
             if kind == "gone":
-                worker.kill()
-                if not self._closed:
-                    self.start()
-                raise RuntimeError(value)
+                self._replace(worker)
+                raise WorkerError(value)
             self._idle.append(worker)
             if kind == "value":
                 raise ValueError(value)
             if kind == "internal":
-                raise RuntimeError(value)
+                raise WorkerError(value)
             return value
         finally:
             self.running -= 1
             self._sem.release()
+
+    def _replace(self, worker: _Worker) -> None:
+        worker.kill()
+        if not self._closed:
+            self.start()
 
     def close(self) -> None:
         self._closed = True
@@ -581,6 +587,9 @@ def make_app(cell: Transpressor | None = None, token: str = "", allowed: frozens
             except Busy as exc:
                 self.set_status(503)
                 result = {"error": str(exc)}
+            except WorkerError as exc:  # a bug in a worker: its type and message are already in the text
+                self.set_status(500)
+                result = {"error": f"internal error: {exc}"}
             except Exception as exc:  # a bug must not take the server down: report it on the page
                 self.set_status(500)
                 result = {"error": f"internal error: {type(exc).__name__}: {exc}"}
