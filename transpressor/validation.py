@@ -351,3 +351,20 @@ def pose_file(path, name: str = "--file") -> np.ndarray:
         got = f"shape {arr.shape}" if is_npy else f"{arr.shape[-1]} per line"
         raise ValueError(f"{where}: expected {want}, got {got}")
     return arr
+
+
+def bounded_number(x, name: str, bound: float, unit: str = "") -> float:
+    """One real number, finite and within ``[-bound, bound]``, as a Python ``float``.
+
+    The scalar counterpart of :func:`real_array` (same dtype rules: bool, complex and strings
+    are refused) for inputs that reach arithmetic unchecked, such as a web form's fields: a
+    huge finite value overflows later into NaN. ``unit`` is appended to the range in the
+    message (``" m"``, ``" rad"``).
+    """
+    arr = real_array(x, name)
+    if arr.ndim != 0:
+        raise ValueError(f"{name} must be one number, got shape {arr.shape}")
+    v = float(arr)
+    if not (np.isfinite(v) and abs(v) <= bound):
+        raise ValueError(f"{name} must be finite and within [{-bound:g}, {bound:g}]{unit}, got {v:g}")
+    return v
