@@ -238,10 +238,11 @@ def test_absurd_positions_give_no_solution_instead_of_overflow(robot):
 @pytest.mark.parametrize(
     "kw, words",
     [
-        ({"a2": 1e300}, "a2 = 1e\\+300 is too large"),
-        ({"d1": -2000.0}, "d1 = -2000 is too large"),
-        ({"a2": 600.0, "d4": 500.0}, "a2 = 600 is too large"),
-        ({"a2": 1e-4, "d4": 1e-4, "a5": 1e-4}, "too small"),
+        ({"a2": 1e300}, "a2/d4 = 1.5e\\+299 is outside the solver's envelope .*<= a2/d4 <= .*docs/envelope.md"),
+        ({"d1": -2000.0}, "\\|d1\\|/\\(a2\\+d4\\+a5\\) = 364 is outside the solver's envelope"),
+        ({"a2": 1e-320}, "a2/d4 = 4.9e-321 is outside the solver's envelope"),
+        ({"a2": 1e-12}, "a2/d4 = 5e-13 is outside the solver's envelope"),
+        ({"a5": 1e-20}, "a5/d4 = 5e-21 is outside the solver's envelope"),
         ({"a5": float("nan")}, "a5 must be finite"),
         ({"d4": 0.0}, "d4 must be > 0"),
         ({"a2": True}, "a2 must be a real number"),
@@ -252,12 +253,14 @@ def test_lengths_bounded(kw, words):
         Transpressor(**kw)
 
 
-def test_length_bound_values_still_solve():
-    """Right at the bounds the exact solver still finds the 16 IKS of the scaled paper pose."""
-    for s in (1e-3 / 5.5 * 1.01, 1e3 / 5.5 / 1.01):
+def test_any_length_unit_solves():
+    """No size bound any more (the solver runs in its own length unit): the scaled paper pose
+    has its 16 IKS at every scale, down to 1e-100 and up to 1e100."""
+    for s in (1e-100, 1e-6, 1e-3 / 5.5 * 0.99, 1e3 / 5.5 * 1.01, 1e6, 1e100):
         r = Transpressor(3 * s, 2 * s, 0.5 * s)
         T = paper_pose(np.sqrt(5.0) * s)
         assert r.ik(T, method="exact").count == 16
+        assert r.ik(T).count == 16
 
 
 # ----------------------------------------------------------------------------- index pairs

@@ -117,11 +117,16 @@ def det_sign(robot) -> float:
 
 
 def pose_residuals(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """``|p(q) - p| + ||R(q) - R||_F`` of rows ``q`` against one TCP pose ``T``, in world terms."""
+    """``|p(q) - p| / ell + ||R(q) - R||_F`` of rows ``q`` against one TCP pose ``T``, in world
+    terms, with ``ell`` the solver's length unit (:func:`transpressor.ik.batch.length_unit`, 1 for
+    arms of size 1 to 16), as the solver reports its residuals."""
+    from .ik.batch import length_unit
+
     if len(q) == 0:
         return np.zeros(0)
     F = fk(robot, q)
-    return np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
+    dp = np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) / length_unit(robot.table)
+    return dp + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
 
 
 def ik_batch(robot, Ts, method: str = "auto", n: int = 50, threads=None) -> list:

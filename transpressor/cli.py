@@ -31,8 +31,10 @@ def robot_options(f):
             robot = Transpressor(a2=a2, d4=d4, a5=a5, d1=d1)
         except ValueError as exc:
             # Transpressor's messages start with the parameter at fault (a2 = ... is too large).
-            name = str(exc).split()[0]
-            raise click.BadParameter(str(exc), param_hint=f"--{name}" if name in ("a2", "d4", "a5", "d1") else None) from exc
+            # The envelope's start with the ratio at fault (a5/d4 = ...): both options named.
+            names = str(exc).split()[0].replace("|", "").split("(")[0].split("/")
+            hint = "/".join(f"--{n}" for n in names if n in ("a2", "d4", "a5", "d1")) or None
+            raise click.BadParameter(str(exc), param_hint=hint) from exc
         return f(robot=robot, **kw)
 
     return wrapper
@@ -500,13 +502,16 @@ def count_map_cmd(robot: Transpressor, plane, offset, rpy, family, at_xyz, resol
 
 
 def _check_sweep(grid_n, a2_range, a5_range, poses, workers, yes, **_) -> None:
-    from .robot import MAX_REACH
+    from .envelope import envelope_violation
 
     for opt, (lo, hi) in (("--a2-range", a2_range), ("--a5-range", a5_range)):
         if not 0 < lo <= hi:
             raise click.BadParameter(f"need 0 < FROM <= TO, got {lo:g} {hi:g}", param_hint=opt)
-    if a2_range[1] + 1.0 + a5_range[1] > MAX_REACH:  # d4 = 1
-        raise click.BadParameter(f"designs up to a2/d4 = {a2_range[1]:g}, a5/d4 = {a5_range[1]:g} exceed the reach bound {MAX_REACH:g}", param_hint="--a2-range/--a5-range")
+    for a2 in a2_range:  # d4 = 1; the envelope's ratio bounds are a box in a2/d4, a5/d4, a5/a2
+        for a5 in a5_range:
+            why = envelope_violation(a2, 1.0, a5)
+            if why is not None:
+                raise click.BadParameter(f"the design a2/d4 = {a2:g}, a5/d4 = {a5:g}: {why}", param_hint="--a2-range/--a5-range")
     designs = grid_n * grid_n
     # Per design: poses solves plus one path certification (~0.2 ms). Memory per worker: the
     # pose sample, its scaled copy and the solver's (poses, 32, 6) output, ~2.3 kB per pose.

@@ -14,16 +14,12 @@ from .ik import CHUNK, IKBatch, IKResult, ik_batch, ik_iter
 from .ik.batch import solve_one
 from .pinocchio_model import PinocchioModels, frame_jacobians, transpressor_models
 from .limits import DEFAULT_LIMITS, apply_limits, as_limits
+from .envelope import check_design
 from .urdf import generate_urdf
 from .validation import pose, pose_batch, pose_fast, real_array
 
-# The solvers' tolerances are absolute (pose residual <= 1e-12, RESIDUAL_TOL), made for arms
-# of size O(1). Measured on 300 random poses with all lengths scaled by s: complete for
-# s in [1e-4, 300] (reach 5.5e-4 .. 1650), 87% complete at s = 1000, lost solutions or
-# spurious ones beyond. Designs outside the bounds are refused instead of answered wrongly;
-# they also keep every power of a length the solver forms (up to the 10th) finite.
-MIN_REACH = 1e-3
-MAX_REACH = 1e3
+# Any length unit works (the solver runs on the arm in its own unit, transpressor.ik.batch.
+# length_unit); only the ratios of the lengths are bounded, by the measured envelope.
 
 
 def _check_length(name: str, value, positive: bool) -> float:
@@ -63,9 +59,11 @@ class Transpressor:
         The URDF file the robot came from (:class:`transpressor.urdf_import.UrdfSource`);
         :meth:`model` and :meth:`urdf` then use the user's file and meshes.
 
-    The lengths must satisfy ``MIN_REACH <= a2 + d4 + a5 + |d1| <= MAX_REACH`` (``1e-3`` to
-    ``1e3``): the solvers' tolerances are absolute, so pick the length unit that makes the arm
-    of size O(1) (metres for an industrial arm).
+    Any length unit works (millimetres, metres, ...): every solve runs on the arm measured in
+    the solver's own unit (:func:`transpressor.ik.batch.length_unit`), and residuals are
+    reported in that unit. The *ratios* of the lengths must lie in the solver's measured
+    envelope (:data:`transpressor.envelope.ENVELOPE`, ``docs/envelope.md``); a design outside
+    it raises ``ValueError`` stating the envelope.
 
     Joint vectors are the robot's joint values in radians (DH angles unless a joint map is
     set), ``(6,)`` or ``(N, 6)``; poses are 4x4 homogeneous matrices of the TCP in the world
@@ -92,15 +90,7 @@ class Transpressor:
     def __post_init__(self) -> None:
         for name, positive in (("a2", True), ("d4", True), ("a5", True), ("d1", False)):
             object.__setattr__(self, name, _check_length(name, getattr(self, name), positive))
-        size = {"a2": self.a2, "d4": self.d4, "a5": self.a5, "d1": abs(self.d1)}
-        total = sum(size.values())
-        if not MIN_REACH <= total <= MAX_REACH:
-            big = max(size, key=size.get)
-            which = f"{big} = {getattr(self, big):g} is too large" if total > MAX_REACH else "the lengths are too small"
-            raise ValueError(
-                f"{which}: a2 + d4 + a5 + |d1| = {total:g} must lie in [{MIN_REACH:g}, {MAX_REACH:g}] "
-                "(the solver's tolerances are absolute: pick a length unit that makes the arm of size O(1))"
-            )
+        check_design(self.a2, self.d4, self.a5, self.d1)
         table = dh.dh_table(self.a2, self.d4, self.a5, self.d1)
         table.flags.writeable = False
         object.__setattr__(self, "table", table)

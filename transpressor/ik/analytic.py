@@ -285,6 +285,9 @@ def solve_analytic_pose(table: np.ndarray, TE: np.ndarray) -> tuple[np.ndarray, 
             "pose is in neither closed-form family (vertical z_E, or the paper's pose (Eq. 1) on the z1 axis "
             f"rotated about z1, within {FAMILY_TOL:g}); use method='exact' or 'auto'"
         )
+    from .batch import normalised  # the solver's length unit (residuals in it); batch imports this module
+
+    table, TE = normalised(np.asarray(table, dtype=float), np.asarray(TE, dtype=float))
     Q, R, C = np.empty((MAX_CLOSED, 6)), np.empty(MAX_CLOSED), np.empty(MAX_CLOSED, dtype=np.int8)
     count, infinite = solve_closed_pose(np.ascontiguousarray(TE, dtype=float), np.ascontiguousarray(table, dtype=float), fam, Q, R, C)
     return Q[:count].copy(), R[:count].copy(), [NAMES[c] for c in C[:count]], bool(infinite)

@@ -26,6 +26,8 @@ from .sampling import solve_batch_sampling, solve_batch_sampling_parallel
 from .threads import parallel_launch, resolve_threads, use_parallel
 
 METHODS = ("auto", "exact", "analytic", "sampling")
+# The solver's length unit: the power of 16 with 1 <= a2 + d4 + a5 + |d1| < 16 units (see length_unit).
+UNIT_BASE = 16.0
 CHUNK = 8192  # poses per kernel call: 8192 x 32 rows x 7 floats = 14.7 MB of scratch
 
 
@@ -45,11 +47,50 @@ def _check_table(table) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
+def length_unit(table: np.ndarray) -> float:
+    """The solver's length unit ``ell`` of a DH table: the power of 16 with ``1 <= L / ell < 16``,
+    ``L = a2 + d4 + a5 + |d1|`` the arm's size.
+
+    Every solve runs on the arm and poses measured in this unit (:func:`normalised`), so its
+    tolerances, made for arms of size O(1), hold in any length unit (millimetres, metres, ...).
+    A power of two because dividing by it is exact: the normalised problem is the user's one
+    exactly, and arms with ``1 <= L < 16`` (``ell = 1``) are solved bit for bit as given.
+    Residuals are reported in this unit: ``|p(q) - p| / ell + ||R(q) - R||_F``.
+    """
+    size = abs(table[1, 1]) + abs(table[3, 0]) + abs(table[4, 1]) + abs(table[0, 0])
+    ell = 1.0
+    if not (np.isfinite(size) and size > 0.0):
+        return ell
+    while size >= UNIT_BASE * ell:
+        ell *= UNIT_BASE
+    while size < ell:
+        ell /= UNIT_BASE
+    return ell
+
+
+def normalised(table: np.ndarray, Ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(table, Ts)`` with every length (DH ``d``, ``a`` and the poses' translations) in the
+    solver's length unit (:func:`length_unit`); the inputs themselves when that unit is 1.
+
+    Angles, hence the solutions, do not change; the residuals come out in that unit.
+    """
+    ell = length_unit(table)
+    if ell == 1.0:
+        return table, Ts
+    t = np.array(table, dtype=float)
+    t[:, :2] /= ell  # columns (d_i, a_i); the alpha columns are angles
+    T = np.array(Ts, dtype=float)
+    T[..., :3, 3] /= ell
+    return t, T
+
+
 def _kernel(table: np.ndarray, Ts: np.ndarray, method: str, n: int, threads: int = 1):
     """One compiled call on ``(m, 4, 4)`` poses: ``(Q (m, 32, 6), R (m, 32), count, infinite)``.
 
-    On ``threads`` threads (:mod:`.threads`); the parallel drivers give the same bits.
+    On ``threads`` threads (:mod:`.threads`); the parallel drivers give the same bits. The solve
+    runs in the solver's length unit (:func:`normalised`), so the residuals are in that unit.
     """
+    table, Ts = normalised(table, Ts)
     Ts = np.ascontiguousarray(Ts)
     if not use_parallel(threads, len(Ts)):
         return solve_batch_exact(Ts, table) if method == "exact" else solve_batch_sampling(Ts, table, int(n))
@@ -140,7 +181,11 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
 
 def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
     """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
-    threads: ``(q, r, codes, labels, offsets, infinite, family, near_continuum)``, compact."""
+    threads: ``(q, r, codes, labels, offsets, infinite, family, near_continuum)``, compact.
+
+    The solve runs in the solver's length unit (:func:`normalised`): residuals in that unit."""
+    table, Ts = normalised(table, Ts)
+    Ts = np.ascontiguousarray(Ts)
     if not use_parallel(threads, len(Ts)):
         return solve_compact(Ts, table, closed, sampling, n)
     with parallel_launch(threads):
@@ -171,7 +216,7 @@ def _prepare(Ts: np.ndarray, table: np.ndarray, method: str, n, chunk) -> tuple[
     """
     _check_args(method, n, chunk)
     if method == "analytic":
-        fam = family_codes(Ts)
+        fam = family_codes(normalised(table, Ts)[1])  # as the driver classifies: in the solver's unit
         if not fam.all():
             solve_analytic_pose(table, Ts[int(np.flatnonzero(fam == 0)[0])])  # raises the family error
     return method in ("auto", "analytic"), method == "sampling"

@@ -423,11 +423,86 @@ def arm_tangency(px, py, h, tx, ty, tz, e, a2, d4):
     return True, (ex * horiz + ez * tz) / n, t1, t2, t3
 
 
+# Root windows. The polynomial's coefficients come from samples of P whose rounding errors are
+# relative to the *largest* sample (SAMPLE_TO_POLY mixes them all), so where |P| is small
+# compared with its largest values (a wrist offset a5 large against the arm: most of S is far
+# out of reach, where P is large; two roots of G_+ and G_- close together) a root of the
+# polynomial is only known to the width of the window in which |p| stays within that noise.
+# G_sigma itself is accurate to the rounding of its own terms, so inside such a window the
+# roots are bracketed on G_sigma directly (WINDOW_SAMPLES sign tests) and refined there.
+VALUE_NOISE = 16 * 2.220446049250313e-16  # |computed p(u) - P's exact image| <= this * scale(u) (few ulps, x2)
+WINDOW_SAFETY = 4.0  # the window's half-width over the estimated uncertainty of the root
+WINDOW_MIN = 1e-10  # (rad) narrower: the root is as accurate as the secant step makes it, as before
+WINDOW_MAX = 0.2  # (rad) cap: a wider uncertainty is covered by the neighbouring candidates' windows
+WINDOW_SAMPLES = 8  # sign tests of G_sigma across a window
+BRACKET_ITERS = 60  # Illinois steps on a bracket (each at least halves it every other step)
+
+
 @njit(cache=True)
-def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
+def root_window(c, noise, u):
+    """Half-width (in the circle angle, rad) of the window around a candidate root ``u`` of the
+    coefficients ``c`` (noise ``noise``, see :func:`.roots.real_roots`) within which the exact
+    ``P`` may vanish: the ``w`` with ``|p| + |p'| w + |p''| w^2 / 2 = e`` (``e`` the value noise
+    :data:`VALUE_NOISE` times the touch scale), times :data:`WINDOW_SAFETY`, mapped from ``u`` to
+    the angle (``dphi = 2 du / (1 + u^2)``)."""
+    n = c.shape[0] - 1
+    p0 = c[n]
+    p1 = 0.0
+    p2 = 0.0
+    scale = abs(c[n]) + noise[n]
+    au = abs(u)
+    for k in range(n - 1, -1, -1):
+        p2 = p2 * u + p1
+        p1 = p1 * u + p0
+        p0 = p0 * u + c[k]
+        scale = scale * au + (abs(c[k]) + noise[k])
+    e = VALUE_NOISE * scale + abs(p0)
+    a1 = abs(p1)
+    a2 = abs(2.0 * p2)
+    den = a1 + np.sqrt(a1 * a1 + 2.0 * a2 * e)
+    if not den > 0.0:
+        return WINDOW_MAX
+    w = WINDOW_SAFETY * 2.0 * e / den
+    return min(WINDOW_MAX, 2.0 * w / (1.0 + u * u))
+
+
+@njit(cache=True)
+def bracket_root(TE, lo, hi, glo, ghi, sigma, a2, d4, a5, d1):
+    """A root of ``G_sigma`` in ``[lo, hi]`` (``glo``, ``ghi`` of opposite signs): Illinois steps
+    until ``G`` is at rounding level (:data:`ROOT_NOISE`) or the bracket is a few ulps wide."""
+    side = 0
+    x = 0.5 * (lo + hi)
+    for _ in range(BRACKET_ITERS):
+        x = (lo * ghi - hi * glo) / (ghi - glo)
+        if not (lo < x < hi):
+            x = 0.5 * (lo + hi)
+        ok, g, m = tangency_branch(TE, x, sigma, a2, d4, a5, d1)
+        if not ok:
+            return x
+        if abs(g) <= ROOT_NOISE * m or hi - lo <= 4e-16 * (1.0 + abs(x)):
+            return x
+        if (g < 0.0) == (glo < 0.0):
+            lo, glo = x, g
+            if side == -1:
+                ghi *= 0.5
+            side = -1
+        else:
+            hi, ghi = x, g
+            if side == 1:
+                glo *= 0.5
+            side = 1
+    return x
+
+
+@njit(cache=True)
+def solve_generic(phi0, c0, s0, u, window, TE, table, Q, R, L, count, fr, cs, q, cand):
     """Back-substitute the circle angle ``phi0 + 2 atan(u)`` (a root ``u`` of the tangency
     polynomial; ``c0, s0`` the cos and sin of ``phi0``) into every shoulder/elbow branch that
-    holds there."""
+    holds there.
+
+    ``window`` (rad, :func:`root_window`): how far the exact root may be from ``u``. Above
+    :data:`WINDOW_MIN` the roots of each ``G_sigma`` within it are also bracketed and refined
+    on ``G_sigma`` itself. ``cand`` is a work array of ``WINDOW_SAMPLES + 1`` angles."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     # cos and sin of phi = phi0 + psi from the half-angle tangent u = tan(psi / 2): no trig.
     w = 1.0 / (1.0 + u * u)
@@ -435,28 +510,40 @@ def solve_generic(phi0, c0, s0, u, TE, table, Q, R, L, count, fr, cs, q):
     sp = 2.0 * u * w
     px, py, h, tx, ty, tz = circle_frame_cs(TE, c0 * cp - s0 * sp, s0 * cp + c0 * sp, a5, d1)
     ok, gu, gv, mag = tangency_parts(px, py, h, tx, ty, tz, a2, d4)
-    if not ok:
-        return count
+    phic = phi0 + 2.0 * np.arctan(u)
     for sigma in (1.0, -1.0):
+        ncand = 0
         g = gu + sigma * gv
-        if abs(g) > BRANCH_TOL * mag:
-            continue
-        if abs(g) <= ROOT_NOISE * mag:
-            # The usual case: G_sigma is at rounding level already, no secant step can improve it.
-            bx, by, bh, btx, bty, btz = px, py, h, tx, ty, tz
-        else:
-            x = refine_root(TE, phi0 + 2.0 * np.arctan(u), g, sigma, a2, d4, a5, d1)
-            bx, by, bh, btx, bty, btz = circle_frame(TE, x, a5, d1)
-        # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
-        # square root in the 3R chain); tests check this pairing against all four branches.
-        # Both are one planar solve: (s, e) = (1, -sigma) and its shoulder flip (-1, sigma).
-        ok, g, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
-        if not (ok and abs(g) <= BRANCH_TOL):
-            continue
-        for flip in range(2):  # one call site of try_arm: every call site costs compile time
-            if flip:
-                t1, t2, t3 = shoulder_flip(t1, t2, t3)
-            count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+        # The candidate itself (the usual case: G_sigma at rounding level there, or a secant
+        # step away); a near-double root of G_sigma (no sign change near it) is taken here.
+        if ok and abs(g) <= BRANCH_TOL * mag:
+            cand[0] = np.nan if abs(g) <= ROOT_NOISE * mag else refine_root(TE, phic, g, sigma, a2, d4, a5, d1)
+            ncand = 1
+        if window > WINDOW_MIN:
+            okp, gp, _m = tangency_branch(TE, phic - window, sigma, a2, d4, a5, d1)
+            xp = phic - window
+            for j in range(1, WINDOW_SAMPLES + 1):
+                x = phic - window + 2.0 * window * j / WINDOW_SAMPLES
+                okx, gx, _m = tangency_branch(TE, x, sigma, a2, d4, a5, d1)
+                if okp and okx and gp != 0.0 and (gp < 0.0) != (gx < 0.0):
+                    cand[ncand] = bracket_root(TE, xp, x, gp, gx, sigma, a2, d4, a5, d1)
+                    ncand += 1
+                okp, gp, xp = okx, gx, x
+        for k in range(ncand):
+            if np.isnan(cand[k]):
+                bx, by, bh, btx, bty, btz = px, py, h, tx, ty, tz  # G_sigma at rounding level at u
+            else:
+                bx, by, bh, btx, bty, btz = circle_frame(TE, cand[k], a5, d1)
+            # G_sigma = 0 holds on the two branches with s * e = -sigma (the other sign of the
+            # square root in the 3R chain); tests check this pairing against all four branches.
+            # Both are one planar solve: (s, e) = (1, -sigma) and its shoulder flip (-1, sigma).
+            okb, gb, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
+            if not (okb and abs(gb) <= BRANCH_TOL):
+                continue
+            for flip in range(2):  # one call site of try_arm: every call site costs compile time
+                if flip:
+                    t1, t2, t3 = shoulder_flip(t1, t2, t3)
+                count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
     return count
 
 
@@ -469,7 +556,8 @@ _W_ROOTS = _W_NOISE + SAMPLE_TO_POLY.shape[0]
 _W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
 _W_CS = _W_FRAMES + 7 * 4 * 4
 _W_Q = _W_CS + 6 * 2
-_W_SIZE = _W_Q + 6
+_W_CAND = _W_Q + 6
+_W_SIZE = _W_CAND + WINDOW_SAMPLES + 1
 
 
 @njit(cache=True)
@@ -513,8 +601,10 @@ def solve_pose_exact(TE, table, Q, R, L):
     # phi0 = 2 pi jmax / m - pi: its cos and sin are minus those of sample jmax.
     c0, s0 = -SAMPLE_COS[jmax], -SAMPLE_SIN[jmax]
     count = 0
+    cand = work[_W_CAND : _W_CAND + WINDOW_SAMPLES + 1]
     for k in range(nroots):
-        count = solve_generic(phi0, c0, s0, roots[k], TE, table, Q, R, L, count, fr, cs, q)
+        window = root_window(coeffs, noise, roots[k])
+        count = solve_generic(phi0, c0, s0, roots[k], window, TE, table, Q, R, L, count, fr, cs, q, cand)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
     for k in range(ncross):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)

@@ -19,7 +19,10 @@ class IKResult:
     ----------
     q : ``(k, 6)`` DH joint angles in radians, wrapped to ``(-pi, pi]``, sorted
         lexicographically; ``k`` may be 0 (unreachable pose).
-    residuals : ``(k,)`` ``|p(q) - p_E| + ||R(q) - R_E||_F`` of each row.
+    residuals : ``(k,)`` ``|p(q) - p_E| / ell + ||R(q) - R_E||_F`` of each row, ``ell`` the
+        solver's length unit (:func:`transpressor.ik.batch.length_unit`: the power of 16 with
+        ``1 <= (a2 + d4 + a5 + |d1|) / ell < 16``; 1 for an arm of size 1 to 16), so the same
+        bound (``1e-12``) holds in any length unit.
     labels : ``(k, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b`` (see :mod:`.labels`).
     infinite : the pose has a continuum of solutions; ``q`` is then empty.
     method : solver that produced the result.

@@ -1,0 +1,74 @@
+"""The design envelope of the exact IK solver: which link-length ratios it is complete on.
+
+The solver runs on the arm measured in its own length unit (:func:`transpressor.ik.batch.length_unit`),
+so the absolute size of the arm does not matter, only the ratios ``a2 : d4 : a5 : |d1|``. Its
+completeness was measured over a log grid of those ratios (``benchmarks/envelope.py``, results in
+``docs/envelope.json``, explained in ``docs/envelope.md``); designs outside the measured
+envelope are refused (:func:`check_design`) rather than answered incompletely.
+"""
+
+from __future__ import annotations
+
+import math
+
+# Closed ranges of the ratios the solver is complete on: measured by benchmarks/envelope.py (see
+# docs/envelope.md, which also gives the reasons), each bound at least half a decade inside the
+# first design of the sweep that missed a solution:
+# - a5 / (a2 + d4) <= 3 and a5 / d4 <= 30: a wrist offset long against the arm leaves only a short
+#   arc of the circle S within reach, where the tangency polynomial is small against its values
+#   elsewhere; its coefficients (from samples, with rounding relative to the largest) then lose
+#   the near-double roots there (first misses at a5 / (a2 + d4) = 5, and a5 / d4 = 100 with a2 >> d4);
+# - a5 / (a2 + d4) >= 1e-8: a wrist offset below ~1e-16 of the arm is lost in the rounding of
+#   p_E + a5 r (the solver is complete down to 1e-10 in the sweep, fails at 1e-20);
+# - 1e-6 <= a2 / d4 <= 1e4: one arm link vanishing against the other (complete from 1e-8 to 3e4,
+#   fails at 1e-10 and 1e5);
+# - |d1| / (a2 + d4 + a5) <= 100: the base height is a pure translation, but a huge one costs the
+#   poses' translations their relative precision (complete up to 1e3).
+ENVELOPE = {
+    "a2/d4": (1e-6, 1e4),
+    "a5/(a2+d4)": (1e-8, 3.0),
+    "a5/d4": (0.0, 30.0),
+    "|d1|/(a2+d4+a5)": (0.0, 100.0),
+}
+# Lengths beyond these would overflow or underflow the solver's own unit changes and products
+# (every length is first divided by a power of 16 near the arm's size): a guard, not a unit choice.
+MIN_SIZE = 1e-100
+MAX_SIZE = 1e100
+DOC = "docs/envelope.md"
+
+
+def _ratios(a2: float, d4: float, a5: float, d1: float) -> dict[str, float]:
+    return {
+        "a2/d4": a2 / d4,
+        "a5/(a2+d4)": a5 / (a2 + d4),
+        "a5/d4": a5 / d4,
+        "|d1|/(a2+d4+a5)": abs(d1) / (a2 + d4 + a5),
+    }
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def envelope_violation(a2: float, d4: float, a5: float, d1: float = 0.0) -> str | None:
+    """The one-line reason why design ``(a2, d4, a5, d1)`` is outside the envelope, or ``None``.
+
+    Lengths must be positive (``d1`` any sign) and finite; any length unit works.
+    """
+    size = a2 + d4 + a5 + abs(d1)
+    if not (MIN_SIZE <= size <= MAX_SIZE):
+        return (f"a2 + d4 + a5 + |d1| = {size:g} is outside [{MIN_SIZE:g}, {MAX_SIZE:g}] "
+                "(any length unit works; this only guards against overflow)")
+    for name, value in _ratios(a2, d4, a5, d1).items():
+        lo, hi = ENVELOPE[name]
+        if not (lo <= value <= hi) or math.isnan(value):
+            bounds = f"{name} <= {_fmt(hi)}" if lo == 0.0 else f"{_fmt(lo)} <= {name} <= {_fmt(hi)}"
+            return f"{name} = {_fmt(value)} is outside the solver's envelope {bounds} ({DOC})"
+    return None
+
+
+def check_design(a2: float, d4: float, a5: float, d1: float = 0.0) -> None:
+    """Raise ``ValueError`` (one line, stating the envelope) for a design outside it."""
+    why = envelope_violation(a2, d4, a5, d1)
+    if why is not None:
+        raise ValueError(why)  # starts with the ratio at fault (the CLI names its options from it)
