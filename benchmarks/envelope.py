@@ -14,7 +14,7 @@ the accepted envelope), so that the designs outside are measured too. It prints 
 (the numbers docs/envelope.md quotes) and ``docs/envelope.png``.
 
     .venv/bin/python benchmarks/envelope.py                  # full grid (a few minutes)
-    .venv/bin/python benchmarks/envelope.py --poses 50 --grid 7 -o /tmp/env.json   # quick look
+    .venv/bin/python benchmarks/envelope.py --poses 50 --step 1 -o /tmp/env.json   # quick look
 """
 
 from __future__ import annotations
@@ -68,14 +68,22 @@ def measure(a2: float, d4: float, a5: float, d1: float, poses: int, seed: int, t
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--poses", type=int, default=200, help="FK-made poses per design")
-    ap.add_argument("--grid", type=int, default=15, help="points per ratio axis of the log grid")
-    ap.add_argument("--lo", type=float, default=-4.0, help="log10 of the smallest ratio")
-    ap.add_argument("--hi", type=float, default=3.0, help="log10 of the largest ratio")
+    ap.add_argument("--step", type=float, default=0.5, help="grid step in decades")
+    ap.add_argument("--a2", type=float, nargs=2, default=(-8.0, 5.0), help="log10 range of a2/d4")
+    ap.add_argument("--a5", type=float, nargs=2, default=(-12.0, 3.0), help="log10 range of a5/d4")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("-o", "--output", default=os.path.join(os.path.dirname(__file__), "..", "docs", "envelope.json"))
     ap.add_argument("--no-plot", action="store_true")
+    ap.add_argument("--relabel", metavar="JSON", help="no new measurement: mark the rows of an earlier result "
+                    "inside/outside the current envelope and rewrite the outputs")
     args = ap.parse_args(argv)
-    ratios = np.logspace(args.lo, args.hi, args.grid)
+    if args.relabel:
+        with open(args.relabel) as fh:
+            old = json.load(fh)
+        meta = {k: old[k] for k in ("machine", "date", "seconds", "poses_per_design")}
+        return write(summarise(old["rows"], meta), args)
+    a2s = 10.0 ** np.arange(args.a2[0], args.a2[1] + 1e-9, args.step)
+    a5s = 10.0 ** np.arange(args.a5[0], args.a5[1] + 1e-9, args.step)
     started = time.time()
     rows = []
     print(f"# envelope sweep, {platform.node()} ({platform.machine()}, {os.cpu_count()} cores, "
@@ -91,19 +99,30 @@ def main(argv=None) -> int:
         print(f"  {a2 / d4:9.3g} {a5 / d4:9.3g} {abs(d1) / (a2 + d4 + a5):9.3g} {'yes' if inside else 'no':>6} "
               f"{m['missing']:>8} {m['errors']:>6} {m['mean_count']:>8.2f}", flush=True)
 
-    for i, ra in enumerate(ratios):
-        for j, r5 in enumerate(ratios):
+    for i, ra in enumerate(a2s):
+        for j, r5 in enumerate(a5s):
             run(float(ra), 1.0, float(r5), 0.0, args.seed + 1000 * i + j)
     for k, rd in enumerate(np.logspace(-3, 3, 7)):  # the base height, at the paper's ratios
         run(3.0, 2.0, 0.5, float(rd * 5.5), args.seed + 7 + k)
     for k, (a2, d4, a5) in enumerate(ISSUE_DESIGNS):  # the designs of the issue's table
         run(a2, d4, a5, 0.0, args.seed + 77 + k)
-    inside = [r for r in rows if r["inside"]]
-    summary = {
+    meta = {
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)",
         "date": f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
         "seconds": round(time.time() - started, 1),
         "poses_per_design": args.poses,
+    }
+    return write(summarise(rows, meta), args)
+
+
+def summarise(rows: list, meta: dict) -> dict:
+    """The result file's content: the measured rows, each marked inside or outside the current
+    :data:`~transpressor.envelope.ENVELOPE`, and the totals."""
+    for r in rows:
+        r["inside"] = envelope_violation(r["a2"], r["d4"], r["a5"], r["d1"]) is None
+    inside = [r for r in rows if r["inside"]]
+    return {
+        **meta,
         "envelope": ENVELOPE,
         "designs": len(rows),
         "designs_inside": len(inside),
@@ -114,6 +133,9 @@ def main(argv=None) -> int:
         "designs_outside": len(rows) - len(inside),
         "rows": rows,
     }
+
+
+def write(summary: dict, args) -> int:
     print(f"# inside the envelope: {summary['designs_inside']} designs, {summary['poses_inside']} poses, "
           f"{summary['missing_inside']} missing, {summary['errors_inside']} errors; outside: "
           f"{summary['designs_outside_with_missing']} of {summary['designs_outside']} designs miss or fail; "
@@ -123,7 +145,7 @@ def main(argv=None) -> int:
         json.dump(summary, fh, indent=1)
     print(f"# wrote {out}")
     if not args.no_plot:
-        plot(summary, ratios, os.path.splitext(out)[0] + ".png")
+        plot(summary, os.path.splitext(out)[0] + ".png")
     doc = os.path.join(os.path.dirname(out), "envelope.md")
     if os.path.exists(doc):
         update_doc(doc, summary)
@@ -187,33 +209,35 @@ def update_doc(path: str, summary: dict) -> None:
         fh.write(head + BEGIN + "\n" + render(summary) + "\n" + END + tail)
 
 
-def plot(summary: dict, ratios: np.ndarray, path: str) -> None:
+def plot(summary: dict, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     grid = [r for r in summary["rows"] if r["d1"] == 0.0 and r["d4"] == 1.0]
-    n = len(ratios)
-    share = np.full((n, n), np.nan)
-    idx = {float(v): k for k, v in enumerate(ratios)}
+    a2s = sorted({r["a2"] for r in grid})
+    a5s = sorted({r["a5"] for r in grid})
+    share = np.full((len(a5s), len(a2s)), np.nan)
+    inside = np.zeros((len(a5s), len(a2s)))
     for r in grid:
-        i, j = idx.get(r["a2"]), idx.get(r["a5"])
-        if i is not None and j is not None:
-            share[j, i] = (r["missing"] + r["errors"]) / r["poses"]
-    fig, ax = plt.subplots(figsize=(6.4, 5.2))
-    lr = np.log10(ratios)
-    h = 0.5 * (lr[1] - lr[0])
-    im = ax.imshow(share, origin="lower", extent=(lr[0] - h, lr[-1] + h, lr[0] - h, lr[-1] + h), cmap="magma_r", vmin=0, vmax=1)
-    env = summary["envelope"]
-    x0, x1 = np.log10(env["a2/d4"])
-    y0, y1 = np.log10(env["a5/d4"])
-    ax.plot([x0, x1, x1, x0, x0], [y0, y0, y1, y1, y0], color="tab:cyan", lw=2, label="accepted envelope")
+        i, j = a5s.index(r["a5"]), a2s.index(r["a2"])
+        share[i, j] = (r["missing"] + r["errors"]) / r["poses"]
+        inside[i, j] = r["inside"]
+    x, y = np.log10(a2s), np.log10(a5s)
+    fig, ax = plt.subplots(figsize=(7.0, 6.0))
+    hx, hy = 0.5 * (x[1] - x[0]), 0.5 * (y[1] - y[0])
+    im = ax.imshow(share, origin="lower", extent=(x[0] - hx, x[-1] + hx, y[0] - hy, y[-1] + hy),
+                   cmap="magma_r", vmin=0, vmax=1, aspect="auto")
+    ax.contour(x, y, inside, levels=[0.5], colors="tab:cyan", linewidths=2)
+    jj, ii = np.nonzero(share > 0)  # mark every design with a miss, however rare (1 pose in 200 is pale)
+    ax.plot(x[ii], y[jj], "x", color="tab:blue", ms=3, label="some pose missing or raising")
+    ax.plot([], [], color="tab:cyan", lw=2, label="accepted envelope (its grid cells)")
     ax.set_xlabel("log10 a2/d4")
     ax.set_ylabel("log10 a5/d4")
-    ax.set_title("share of FK-made poses whose own q is missing (or that raise)")
+    ax.set_title("share of FK-made poses whose own q is missing (or that raise)", fontsize=10)
     fig.colorbar(im, ax=ax)
-    ax.legend(loc="upper left", fontsize=8)
+    ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     print(f"# wrote {path}")

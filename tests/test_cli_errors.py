@@ -64,7 +64,7 @@ CASES = [
     (["ik", "--xyz", "1", "1", "1", "--rpy", "inf", "0", "0"], "'--rpy'"),
     (["ik", "--matrix", *NOT_ROTATION], "--matrix has a rotation part"),
     (["ik", "--a2", "nan"], "'--a2'"),
-    (["urdf", "--a2", "1e300"], "a2/d4 = 1.5e+299 is outside the solver's envelope"),
+    (["urdf", "--a2", "1e300"], "a2/d4 = 5e+299 is outside the solver's envelope"),
     (["info", "--d1", "-5000"], "--d1"),
     (["info", "--a5", "-1"], "--a5"),
     (["map", "--offset", "nan"], "'--offset'"),
@@ -150,7 +150,7 @@ def test_nothing_is_written_or_created_by_a_refused_output(files):
 
 SUBPROCESS_CASES = [  # a pose file, an overflow (each ~4 s: a fresh interpreter imports numba, pinocchio)
     (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt"),
-    (["urdf", "--a2", "1e300"], "a2/d4 = 1.5e+299 is outside the solver's envelope"),
+    (["urdf", "--a2", "1e300"], "a2/d4 = 5e+299 is outside the solver's envelope"),
 ]
 
 

@@ -9,6 +9,7 @@ from oracle import match
 
 from transpressor import Transpressor
 from transpressor.cli import main
+from transpressor.dh import dh_table
 from transpressor.ik import solve_arrays
 from transpressor.ik.batch import length_unit
 from transpressor.poses import paper_pose
@@ -30,7 +31,7 @@ def _same_sets(a, b, tol=1e-12):
 
 def test_length_unit_is_a_power_of_16_near_the_size():
     for s in (1e-300, 1e-3, 1.0, 5.5, 16.0, 1e3, 1e300):
-        ell = length_unit(Transpressor(*[s * v for v in DESIGN]).table)
+        ell = length_unit(dh_table(*[s * v for v in DESIGN]))
         size = s * sum(DESIGN)
         assert 1.0 <= size / ell < 16.0 and np.log2(ell) % 4 == 0
     assert length_unit(Transpressor(*DESIGN).table) == 1.0  # arms of size 1..16: solved as given

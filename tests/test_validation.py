@@ -238,9 +238,9 @@ def test_absurd_positions_give_no_solution_instead_of_overflow(robot):
 @pytest.mark.parametrize(
     "kw, words",
     [
-        ({"a2": 1e300}, "a2/d4 = 1.5e\\+299 is outside the solver's envelope .*<= a2/d4 <= .*docs/envelope.md"),
+        ({"a2": 1e300}, "a2/d4 = 5e\\+299 is outside the solver's envelope .*<= a2/d4 <= .*docs/envelope.md"),
         ({"d1": -2000.0}, "\\|d1\\|/\\(a2\\+d4\\+a5\\) = 364 is outside the solver's envelope"),
-        ({"a2": 1e-320}, "a2/d4 = 4.9e-321 is outside the solver's envelope"),
+        ({"a2": 1e-320}, "a2/d4 = 5e-321 is outside the solver's envelope"),
         ({"a2": 1e-12}, "a2/d4 = 5e-13 is outside the solver's envelope"),
         ({"a5": 1e-20}, "a5/d4 = 5e-21 is outside the solver's envelope"),
         ({"a5": float("nan")}, "a5 must be finite"),

@@ -11,22 +11,24 @@ from __future__ import annotations
 
 import math
 
-# Closed ranges of the ratios the solver is complete on: measured by benchmarks/envelope.py (see
-# docs/envelope.md, which also gives the reasons), each bound at least half a decade inside the
-# first design of the sweep that missed a solution:
-# - a5 / (a2 + d4) <= 3 and a5 / d4 <= 30: a wrist offset long against the arm leaves only a short
+# Closed ranges of the ratios the solver is complete on, from the sweep of benchmarks/envelope.py
+# (docs/envelope.json; docs/envelope.md gives the reasons) and the edge tests (tests/test_envelope.py).
+# Each bound keeps a factor 2 at least from the first design with a miss, two decades where the
+# first misses were sporadic (1 pose in 200):
+# - a5 / (a2 + d4) <= 1.5 and a5 / d4 <= 30: a wrist offset long against the arm leaves only a short
 #   arc of the circle S within reach, where the tangency polynomial is small against its values
 #   elsewhere; its coefficients (from samples, with rounding relative to the largest) then lose
-#   the near-double roots there (first misses at a5 / (a2 + d4) = 5, and a5 / d4 = 100 with a2 >> d4);
-# - a5 / (a2 + d4) >= 1e-8: a wrist offset below ~1e-16 of the arm is lost in the rounding of
-#   p_E + a5 r (the solver is complete down to 1e-10 in the sweep, fails at 1e-20);
-# - 1e-6 <= a2 / d4 <= 1e4: one arm link vanishing against the other (complete from 1e-8 to 3e4,
-#   fails at 1e-10 and 1e5);
+#   the roots there (first misses at a5 / (a2 + d4) = 2.9 with a2 = d4, 1 pose in 600; at
+#   a5 / d4 = 100 with a2 >> d4);
+# - a5 / (a2 + d4) >= 1e-6: a wrist offset vanishing against the arm is lost in the rounding of
+#   p5 = p_E + a5 r(phi) (first misses at 1e-8 with a2 >> d4);
+# - 1e-4 <= a2 / d4 <= 1e3: one arm link vanishing against the other (first misses at 1e-6 and
+#   at 3e4);
 # - |d1| / (a2 + d4 + a5) <= 100: the base height is a pure translation, but a huge one costs the
-#   poses' translations their relative precision (complete up to 1e3).
+#   poses' translations their relative precision (complete up to 1e3 in the sweep).
 ENVELOPE = {
-    "a2/d4": (1e-6, 1e4),
-    "a5/(a2+d4)": (1e-8, 3.0),
+    "a2/d4": (1e-4, 1e3),
+    "a5/(a2+d4)": (1e-6, 1.5),
     "a5/d4": (0.0, 30.0),
     "|d1|/(a2+d4+a5)": (0.0, 100.0),
 }
