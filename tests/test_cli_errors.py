@@ -64,8 +64,10 @@ CASES = [
     (["ik", "--xyz", "1", "1", "1", "--rpy", "inf", "0", "0"], "'--rpy'"),
     (["ik", "--matrix", *NOT_ROTATION], "--matrix has a rotation part"),
     (["ik", "--a2", "nan"], "'--a2'"),
-    (["urdf", "--a2", "1e300"], "a2/d4 = 5e+299 is outside the solver's envelope"),
+    (["urdf", "--a2", "1e300"], "a2 + d4 + a5 + |d1| = 1e+300 is outside [1e-100, 1e+100]"),
     (["info", "--d1", "-5000"], "--d1"),
+    (["info", "--a5", "20"], "Invalid value for --a5: a5/(a2+d4) = 4 is outside the solver's envelope"),
+    (["info", "--d4", "1e-3"], "Invalid value for --a2/--d4: a2/d4 = 3e+03 is outside the solver's envelope"),
     (["info", "--a5", "-1"], "--a5"),
     (["map", "--offset", "nan"], "'--offset'"),
     (["cusp", "--p-ez", "inf"], "'--p-ez'"),
@@ -150,7 +152,7 @@ def test_nothing_is_written_or_created_by_a_refused_output(files):
 
 SUBPROCESS_CASES = [  # a pose file, an overflow (each ~4 s: a fresh interpreter imports numba, pinocchio)
     (["ik", "--file", "{d}/garbage.txt"], "--file {d}/garbage.txt"),
-    (["urdf", "--a2", "1e300"], "a2/d4 = 5e+299 is outside the solver's envelope"),
+    (["urdf", "--a2", "1e300"], "a2 + d4 + a5 + |d1| = 1e+300 is outside [1e-100, 1e+100]"),
 ]
 
 

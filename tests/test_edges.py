@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from oracle import match, multistart_solutions
 
-from transpressor import Transpressor
+from transpressor import Transpressor, dh
 from transpressor.ik.circle import N_SAMPLES, SAMPLE_TO_POLY
 from transpressor.ik.exact import continuum_status
 from transpressor.ik.roots import real_roots, real_roots_recursive, roots_capacity
@@ -77,7 +77,13 @@ def test_equal_lengths_pose_of_the_issue_is_solved_single_and_batch():
 
 @pytest.mark.parametrize("a5,q", LONG_WRIST_Q)
 def test_long_wrist_poses_are_solved(a5, q):
-    robot = Transpressor(a5=a5)
+    # a5 = 14 (a5/(a2+d4) = 2.8) is outside the solver's measured envelope (docs/envelope.md):
+    # refused there; the poses are still solved on the bare DH table (the buffer bound at stake).
+    with pytest.raises(ValueError, match="outside the solver's envelope"):
+        Transpressor(a5=a5)
+    robot = Transpressor(a5=1.0)
+    object.__setattr__(robot, "a5", a5)
+    object.__setattr__(robot, "table", dh.dh_table(robot.a2, robot.d4, a5, robot.d1))
     T = robot.fk(np.array(q))
     res = robot.ik(T, method="exact")
     _check_solutions(robot, T, res)

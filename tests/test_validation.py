@@ -238,11 +238,12 @@ def test_absurd_positions_give_no_solution_instead_of_overflow(robot):
 @pytest.mark.parametrize(
     "kw, words",
     [
-        ({"a2": 1e300}, "a2/d4 = 5e\\+299 is outside the solver's envelope .*<= a2/d4 <= .*docs/envelope.md"),
+        ({"a2": 1e300}, "a2 \\+ d4 \\+ a5 \\+ \\|d1\\| = 1e\\+300 is outside \\[1e-100, 1e\\+100\\] \\(any length unit works"),
+        ({"a2": 1e4}, "a2/d4 = 5e\\+03 is outside the solver's envelope 1e-4 <= a2/d4 <= 1e3 \\(docs/envelope.md\\)"),
         ({"d1": -2000.0}, "\\|d1\\|/\\(a2\\+d4\\+a5\\) = 364 is outside the solver's envelope"),
         ({"a2": 1e-320}, "a2/d4 = 5e-321 is outside the solver's envelope"),
         ({"a2": 1e-12}, "a2/d4 = 5e-13 is outside the solver's envelope"),
-        ({"a5": 1e-20}, "a5/d4 = 5e-21 is outside the solver's envelope"),
+        ({"a5": 1e-20}, "a5/\\(a2\\+d4\\) = 2e-21 is outside the solver's envelope"),
         ({"a5": float("nan")}, "a5 must be finite"),
         ({"d4": 0.0}, "d4 must be > 0"),
         ({"a2": True}, "a2 must be a real number"),
@@ -255,8 +256,8 @@ def test_lengths_bounded(kw, words):
 
 def test_any_length_unit_solves():
     """No size bound any more (the solver runs in its own length unit): the scaled paper pose
-    has its 16 IKS at every scale, down to 1e-100 and up to 1e100."""
-    for s in (1e-100, 1e-6, 1e-3 / 5.5 * 0.99, 1e3 / 5.5 * 1.01, 1e6, 1e100):
+    has its 16 IKS at every scale, down to 1e-90 and up to 1e90."""
+    for s in (1e-90, 1e-6, 1e-3 / 5.5 * 0.99, 1e3 / 5.5 * 1.01, 1e6, 1e90):
         r = Transpressor(3 * s, 2 * s, 0.5 * s)
         T = paper_pose(np.sqrt(5.0) * s)
         assert r.ik(T, method="exact").count == 16

@@ -13,13 +13,14 @@ import math
 
 # Closed ranges of the ratios the solver is complete on, from the sweep of benchmarks/envelope.py
 # (docs/envelope.json; docs/envelope.md gives the reasons) and the edge tests (tests/test_envelope.py).
-# Each bound keeps a factor 2 at least from the first design with a miss, two decades where the
+# Each bound keeps a factor 1.3 at least from the first design with a miss, two decades where the
 # first misses were sporadic (1 pose in 200):
 # - a5 / (a2 + d4) <= 1.5 and a5 / d4 <= 30: a wrist offset long against the arm leaves only a short
 #   arc of the circle S within reach, where the tangency polynomial is small against its values
 #   elsewhere; its coefficients (from samples, with rounding relative to the largest) then lose
-#   the roots there (first misses at a5 / (a2 + d4) = 2.9 with a2 = d4, 1 pose in 600; at
-#   a5 / d4 = 100 with a2 >> d4);
+#   the roots there (first misses at a5 / (a2 + d4) = 5 in the sweep, and at a5 / d4 = 100 with
+#   a2 >> d4; with 2000 poses per design, 1 pose at a5 / (a2 + d4) = 2 (3, 2, 10) and 2 in 400 at
+#   2.8 (3, 2, 14), each within 3e-3 of the elbow singularity c3 = 0, none at 1.4 (3, 2, 7));
 # - a5 / (a2 + d4) >= 1e-6: a wrist offset vanishing against the arm is lost in the rounding of
 #   p5 = p_E + a5 r(phi) (first misses at 1e-8 with a2 >> d4);
 # - 1e-4 <= a2 / d4 <= 1e3: one arm link vanishing against the other (first misses at 1e-6 and
@@ -49,6 +50,11 @@ def _ratios(a2: float, d4: float, a5: float, d1: float) -> dict[str, float]:
 
 
 def _fmt(x: float) -> str:
+    """``1e-4``, ``1e3`` for the bounds' powers of ten, 3 digits otherwise."""
+    if x > 0 and math.isfinite(x):
+        e = round(math.log10(x))
+        if abs(e) >= 3 and x == float(f"1e{e}"):
+            return f"1e{e}"
     return f"{x:.3g}"
 
 
@@ -65,7 +71,7 @@ def envelope_violation(a2: float, d4: float, a5: float, d1: float = 0.0) -> str 
         lo, hi = ENVELOPE[name]
         if not (lo <= value <= hi) or math.isnan(value):
             bounds = f"{name} <= {_fmt(hi)}" if lo == 0.0 else f"{_fmt(lo)} <= {name} <= {_fmt(hi)}"
-            return f"{name} = {_fmt(value)} is outside the solver's envelope {bounds} ({DOC})"
+            return f"{name} = {value:.3g} is outside the solver's envelope {bounds} ({DOC})"
     return None
 
 
