@@ -39,6 +39,10 @@ from transpressor.ik import solve_arrays  # noqa: E402
 # The issue's table (issue 20): the paper's design with one length changed.
 ISSUE_DESIGNS = [(3.0, 2.0, 7.0), (3.0, 2.0, 14.0), (3.0, 2.0, 20.0), (3.0, 2.0, 50.0), (3.0, 2.0, 100.0),
                  (3.0, 1e-5, 0.5), (3.0, 1e-6, 0.5), (3.0, 2.0, 1e-20), (1e-12, 2.0, 0.5)]
+# More poses per design near the long-wrist edge, and on the equal-length line a2 = d4.
+DEEP_DESIGNS = [(3.0, 2.0, 7.0), (3.0, 2.0, 10.0), (3.0, 2.0, 14.0), (1.0, 1.0, 0.5), (1.0, 1.0, 1.0), (1.0, 1.0, 2.0),
+                (1.5, 1.0, 3.75)]
+DEEP_POSES = 2000
 BEGIN = "<!-- envelope.py: begin (generated from docs/envelope.json; do not edit) -->"
 END = "<!-- envelope.py: end -->"
 
@@ -76,12 +80,17 @@ def main(argv=None) -> int:
     ap.add_argument("--no-plot", action="store_true")
     ap.add_argument("--relabel", metavar="JSON", help="no new measurement: mark the rows of an earlier result "
                     "inside/outside the current envelope and rewrite the outputs")
+    ap.add_argument("--add-deep", metavar="JSON", help="measure only the deep designs (more poses each) and "
+                    "add them to an earlier result")
     args = ap.parse_args(argv)
-    if args.relabel:
-        with open(args.relabel) as fh:
+    if args.relabel or args.add_deep:
+        with open(args.relabel or args.add_deep) as fh:
             old = json.load(fh)
         meta = {k: old[k] for k in ("machine", "date", "seconds", "poses_per_design")}
-        return write(summarise(old["rows"], meta), args)
+        rows = old["rows"]
+        if args.add_deep:
+            rows = [r for r in rows if not r.get("deep")] + deep_rows(args.seed)
+        return write(summarise(rows, meta), args)
     a2s = 10.0 ** np.arange(args.a2[0], args.a2[1] + 1e-9, args.step)
     a5s = 10.0 ** np.arange(args.a5[0], args.a5[1] + 1e-9, args.step)
     started = time.time()
@@ -106,6 +115,7 @@ def main(argv=None) -> int:
         run(3.0, 2.0, 0.5, float(rd * 5.5), args.seed + 7 + k)
     for k, (a2, d4, a5) in enumerate(ISSUE_DESIGNS):  # the designs of the issue's table
         run(a2, d4, a5, 0.0, args.seed + 77 + k)
+    rows += deep_rows(args.seed)
     meta = {
         "machine": f"{platform.node()} ({platform.machine()}, {os.cpu_count()} cores)",
         "date": f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
@@ -115,28 +125,42 @@ def main(argv=None) -> int:
     return write(summarise(rows, meta), args)
 
 
+def deep_rows(seed: int) -> list:
+    """:data:`DEEP_DESIGNS`, :data:`DEEP_POSES` poses each."""
+    out = []
+    for k, (a2, d4, a5) in enumerate(DEEP_DESIGNS):
+        m = measure(a2, d4, a5, 0.0, DEEP_POSES, seed + 500 + k)
+        out.append({"a2": a2, "d4": d4, "a5": a5, "d1": 0.0, "deep": True, **m})
+        print(f"  deep {a2:g} {d4:g} {a5:g}: {m['missing']} missing, {m['errors']} errors of {DEEP_POSES}", flush=True)
+    return out
+
+
 def summarise(rows: list, meta: dict) -> dict:
     """The result file's content: the measured rows, each marked inside or outside the current
     :data:`~transpressor.envelope.ENVELOPE`, and the totals."""
     for r in rows:
         r["inside"] = envelope_violation(r["a2"], r["d4"], r["a5"], r["d1"]) is None
-    inside = [r for r in rows if r["inside"]]
+    inside = [r for r in rows if r["inside"] and r["a2"] != r["d4"]]
+    equal = [r for r in rows if r["inside"] and r["a2"] == r["d4"]]
     return {
         **meta,
         "envelope": ENVELOPE,
+        # a2 = d4 exactly: the equal-length defect of issue 25 (not a matter of the ratios), apart
+        "equal_lengths_inside": {"designs": len(equal), "poses": sum(r["poses"] for r in equal),
+                                 "missing": sum(r["missing"] for r in equal), "errors": sum(r["errors"] for r in equal)},
         "designs": len(rows),
         "designs_inside": len(inside),
         "missing_inside": sum(r["missing"] for r in inside),
         "errors_inside": sum(r["errors"] for r in inside),
         "poses_inside": sum(r["poses"] for r in inside),
         "designs_outside_with_missing": sum(1 for r in rows if not r["inside"] and (r["missing"] or r["errors"])),
-        "designs_outside": len(rows) - len(inside),
+        "designs_outside": len(rows) - len(inside) - len(equal),
         "rows": rows,
     }
 
 
 def write(summary: dict, args) -> int:
-    print(f"# inside the envelope: {summary['designs_inside']} designs, {summary['poses_inside']} poses, "
+    print(f"# inside the envelope, a2 != d4: {summary['designs_inside']} designs, {summary['poses_inside']} poses, "
           f"{summary['missing_inside']} missing, {summary['errors_inside']} errors; outside: "
           f"{summary['designs_outside_with_missing']} of {summary['designs_outside']} designs miss or fail; "
           f"{summary['seconds']} s")
@@ -164,13 +188,16 @@ def render(summary: dict) -> str:
         "",
         *[f"- `{lo:g} <= {k} <= {hi:g}`" if lo > 0 else f"- `{k} <= {hi:g}`" for k, (lo, hi) in env.items()],
         "",
-        f"Inside it: {summary['designs_inside']} designs, {summary['poses_inside']} poses, "
-        f"**{summary['missing_inside']} missing**, **{summary['errors_inside']} exceptions**. "
+        f"Inside it (designs with `a2 != d4`): {summary['designs_inside']} designs, {summary['poses_inside']} poses, "
+        f"**{summary['missing_inside']} missing**, **{summary['errors_inside']} exceptions**. On the line `a2 = d4` "
+        f"inside it (the equal-length defect, issue 25): {summary['equal_lengths_inside']['designs']} designs, "
+        f"{summary['equal_lengths_inside']['poses']} poses, {summary['equal_lengths_inside']['missing']} missing, "
+        f"{summary['equal_lengths_inside']['errors']} exceptions. "
         f"Outside it, {summary['designs_outside_with_missing']} of the {summary['designs_outside']} designs "
         "miss solutions or raise on some pose.",
         "",
     ]
-    grid = [r for r in summary["rows"] if r["d1"] == 0.0 and r["d4"] == 1.0]
+    grid = [r for r in summary["rows"] if r["d1"] == 0.0 and r["d4"] == 1.0 and not r.get("deep")]
     a2s = sorted({r["a2"] for r in grid})
     a5s = sorted({r["a5"] for r in grid})
     cell = {(r["a2"], r["a5"]): r for r in grid}
@@ -188,7 +215,7 @@ def render(summary: dict) -> str:
                 x for x in (f"{r['missing']}m" if r["missing"] else "", f"{r['errors']}e" if r["errors"] else "") if x)
             row.append(v if r["inside"] else f"[{v}]")
         lines.append(f"| {a5:.2g} | " + " | ".join(row) + " |")
-    lines += ["", "Other designs (`d1` at the paper's ratios, and the issue's table):", "",
+    lines += ["", "Other designs (`d1` at the paper's ratios, the issue's table, and the deep rows with more poses):", "",
               "| a2 | d4 | a5 | d1 | inside | missing | exceptions | mean IKS |", "|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         if r in grid and (r["a2"], r["d4"], r["a5"]) not in ISSUE_DESIGNS:
@@ -215,7 +242,7 @@ def plot(summary: dict, path: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    grid = [r for r in summary["rows"] if r["d1"] == 0.0 and r["d4"] == 1.0]
+    grid = [r for r in summary["rows"] if r["d1"] == 0.0 and r["d4"] == 1.0 and not r.get("deep")]
     a2s = sorted({r["a2"] for r in grid})
     a5s = sorted({r["a5"] for r in grid})
     share = np.full((len(a5s), len(a2s)), np.nan)
