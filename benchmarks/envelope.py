@@ -39,10 +39,12 @@ from transpressor.ik import solve_arrays  # noqa: E402
 # The issue's table (issue 20): the paper's design with one length changed.
 ISSUE_DESIGNS = [(3.0, 2.0, 7.0), (3.0, 2.0, 14.0), (3.0, 2.0, 20.0), (3.0, 2.0, 50.0), (3.0, 2.0, 100.0),
                  (3.0, 1e-5, 0.5), (3.0, 1e-6, 0.5), (3.0, 2.0, 1e-20), (1e-12, 2.0, 0.5)]
-# More poses per design near the long-wrist edge, and on the equal-length line a2 = d4.
-DEEP_DESIGNS = [(3.0, 2.0, 7.0), (3.0, 2.0, 10.0), (3.0, 2.0, 14.0), (1.0, 1.0, 0.5), (1.0, 1.0, 1.0), (1.0, 1.0, 2.0),
-                (1.5, 1.0, 3.75)]
-DEEP_POSES = 2000
+# More poses per design near the long-wrist edge, and on the equal-length line a2 = d4:
+# (a2, d4, a5, poses, seed); seed 1 is the pose sample that first showed the rare near-c3 = 0 misses.
+DEEP_DESIGNS = [(3.0, 2.0, 7.0, 2000, 1), (3.0, 2.0, 10.0, 2000, 1), (3.0, 2.0, 14.0, 2000, 1),
+                (3.0, 2.0, 7.0, 2000, 500), (3.0, 2.0, 10.0, 2000, 501), (3.0, 2.0, 14.0, 2000, 502),
+                (1.0, 1.0, 0.5, 2000, 503), (1.0, 1.0, 1.0, 2000, 504), (1.0, 1.0, 2.0, 2000, 505),
+                (1.5, 1.0, 3.75, 2000, 506)]
 BEGIN = "<!-- envelope.py: begin (generated from docs/envelope.json; do not edit) -->"
 END = "<!-- envelope.py: end -->"
 
@@ -126,12 +128,12 @@ def main(argv=None) -> int:
 
 
 def deep_rows(seed: int) -> list:
-    """:data:`DEEP_DESIGNS`, :data:`DEEP_POSES` poses each."""
+    """:data:`DEEP_DESIGNS`, each with its own pose count and seed (``seed`` is added)."""
     out = []
-    for k, (a2, d4, a5) in enumerate(DEEP_DESIGNS):
-        m = measure(a2, d4, a5, 0.0, DEEP_POSES, seed + 500 + k)
-        out.append({"a2": a2, "d4": d4, "a5": a5, "d1": 0.0, "deep": True, **m})
-        print(f"  deep {a2:g} {d4:g} {a5:g}: {m['missing']} missing, {m['errors']} errors of {DEEP_POSES}", flush=True)
+    for a2, d4, a5, poses, s in DEEP_DESIGNS:
+        m = measure(a2, d4, a5, 0.0, poses, seed + s)
+        out.append({"a2": a2, "d4": d4, "a5": a5, "d1": 0.0, "deep": True, "seed": seed + s, **m})
+        print(f"  deep {a2:g} {d4:g} {a5:g} (seed {seed + s}): {m['missing']} missing, {m['errors']} errors of {poses}", flush=True)
     return out
 
 
@@ -216,11 +218,11 @@ def render(summary: dict) -> str:
             row.append(v if r["inside"] else f"[{v}]")
         lines.append(f"| {a5:.2g} | " + " | ".join(row) + " |")
     lines += ["", "Other designs (`d1` at the paper's ratios, the issue's table, and the deep rows with more poses):", "",
-              "| a2 | d4 | a5 | d1 | inside | missing | exceptions | mean IKS |", "|---|---|---|---|---|---|---|---|"]
+              "| a2 | d4 | a5 | d1 | seed | inside | missing | exceptions | mean IKS |", "|---|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         if r in grid and (r["a2"], r["d4"], r["a5"]) not in ISSUE_DESIGNS:
             continue
-        lines.append(f"| {r['a2']:g} | {r['d4']:g} | {r['a5']:g} | {r['d1']:g} | {'yes' if r['inside'] else 'no'} | "
+        lines.append(f"| {r['a2']:g} | {r['d4']:g} | {r['a5']:g} | {r['d1']:g} | {r.get('seed', '')} | {'yes' if r['inside'] else 'no'} | "
                      f"{r['missing']}/{r['poses']} | {r['errors']}/{r['poses']} | {r['mean_count']:.2f} |")
     return "\n".join(lines)
 
