@@ -29,22 +29,26 @@ from .poses import as_pose_batch
 from .validation import real_array
 
 
-MAX_TRANSLATION = 1e3  # = robot.MAX_REACH (not imported: robot imports this module)
+MAX_TRANSLATION = 1e3  # in arm sizes (a2 + d4 + a5 + |d1|): the solver works in the arm's own unit
 
 
-def as_transform(T, name: str) -> np.ndarray | None:
-    """``None`` or a fixed rigid transform validated like a pose (rotation projected onto SO(3)), read-only."""
+def as_transform(T, name: str, size: float | None = None) -> np.ndarray | None:
+    """``None`` or a fixed rigid transform validated like a pose (rotation projected onto SO(3)), read-only.
+
+    ``size``: the arm's size ``a2 + d4 + a5 + |d1|`` in the same length unit; a translation
+    longer than :data:`MAX_TRANSLATION` arm sizes is refused (``None``: only finiteness is checked).
+    """
     if T is None:
         return None
     if np.shape(T) != (4, 4):
         raise ValueError(f"{name} must be a 4x4 homogeneous transform, got shape {np.shape(T)}")
     out = as_pose_batch(T, name)[0][0]
     dist = float(np.abs(out[:3, 3]).max())  # max-norm: no overflow of a sum of squares
-    if dist > MAX_TRANSLATION:
-        # the cell's reduction to the flange (L X Rr) would cancel digits of the target pose,
-        # and the solver's tolerances are absolute: the same bound as the arm's size (robot.MAX_REACH)
-        raise ValueError(f"{name} is {dist:g} from its frame's origin (largest coordinate), more than {MAX_TRANSLATION:g}: "
-                         "pick a length unit that makes the cell of size O(1)")
+    if size is not None and dist > MAX_TRANSLATION * size:
+        # the cell's reduction to the flange (L X Rr) would cancel the target pose's digits
+        # against a translation that many arm sizes long
+        raise ValueError(f"{name} is {dist:g} from its frame's origin (largest coordinate), more than {MAX_TRANSLATION:g} "
+                         f"arm sizes ({MAX_TRANSLATION * size:g})")
     out.flags.writeable = False
     return out
 
@@ -157,11 +161,16 @@ def det_sign(robot) -> float:
 
 
 def pose_residuals(robot, q: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """``|p(q) - p| + ||R(q) - R||_F`` of rows ``q`` against one TCP pose ``T``, in world terms."""
+    """``|p(q) - p| / ell + ||R(q) - R||_F`` of rows ``q`` against one TCP pose ``T``, in world
+    terms, with ``ell`` the solver's length unit (:func:`transpressor.ik.batch.length_unit`, 1 for
+    arms of size 1 to 16), as the solver reports its residuals."""
+    from .ik.batch import length_unit
+
     if len(q) == 0:
         return np.zeros(0)
     F = fk(robot, q)
-    return np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
+    dp = np.linalg.norm(F[:, :3, 3] - T[:3, 3], axis=1) / length_unit(robot.table)
+    return dp + np.linalg.norm(F[:, :3, :3] - T[:3, :3], axis=(1, 2))
 
 
 def ik_batch(robot, Ts, method: str = "auto", n: int = 50, threads=None) -> list:

@@ -409,7 +409,7 @@ def from_urdf(
     off = np.where(np.abs(f["joint_offset"]) <= SNAP, 0.0, f["joint_offset"])
     dirs = tuple(package_dirs or ()) + ((folder,) if folder else ())
     dirs = tuple(dict.fromkeys(dirs + tuple(os.path.dirname(d) for d in dirs if d)))
-    extra_tool, mount = as_transform(tool, "tool"), as_transform(base, "base")
+    extra_tool, mount = as_transform(tool, "tool", scale), as_transform(base, "base", scale)
     f_tool = f["tool"] if extra_tool is None else f["tool"] @ extra_tool
     f_base = f["base"] if mount is None else mount @ f["base"]
     kw = dict(

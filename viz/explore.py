@@ -59,7 +59,7 @@ from scipy.spatial.transform import Rotation
 from transpressor.cell import to_world
 from transpressor.limits import find_path_within_limits
 from transpressor.poses import paper_pose, pose_from_xyz_rpy
-from transpressor.robot import MAX_REACH, Transpressor
+from transpressor.robot import Transpressor
 from transpressor.validation import bounded_number, index_pair
 
 from .page import STATIC, encode_commands, meshcat_js_path
@@ -73,11 +73,12 @@ END_FIELDS = tuple("end_" + k for k in POSE_FIELDS)
 PLAN_SAMPLES = 41  # initial samples of s (refined adaptively): modest, the page waits for it
 
 
-POSITION_BOUND = 1e6  # m: 1000 x the largest robot accepted (MAX_REACH); beyond, sums of squares lose all digits
+POSITION_BOUND = 1e6  # m: far beyond any robot; beyond, sums of squares lose all digits
+DESIGN_BOUND = 1e6  # lengths: the design itself is checked by the solver's envelope (transpressor.envelope)
 ANGLE_BOUND = 1e3  # rad: far beyond any use; larger angles only lose the digits of their 2 pi remainder
 BOUNDS = {**{k: (POSITION_BOUND, " m") for k in ("x", "y", "z", "end_x", "end_y", "end_z")},
           **{k: (ANGLE_BOUND, " rad") for k in ("roll", "pitch", "yaw", "end_roll", "end_pitch", "end_yaw")},
-          **{k: (MAX_REACH, "") for k in DESIGN_FIELDS}}
+          **{k: (DESIGN_BOUND, "") for k in DESIGN_FIELDS}}
 FLAGS = ("certify", "full")
 PARAMETERS = {  # what each endpoint takes (``token`` aside): anything else is refused
     "solve": POSE_FIELDS + DESIGN_FIELDS,

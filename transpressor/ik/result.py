@@ -21,7 +21,10 @@ class IKResult:
         lexicographically; ``k`` may be 0 (unreachable pose). They are the robot's own joint
         values: the DH angles of a bare arm, a URDF's joint values for a robot with a joint
         map (:mod:`transpressor.cell`; ``Transpressor.to_dh`` gives the DH angles).
-    residuals : ``(k,)`` ``|p(q) - p_E| + ||R(q) - R_E||_F`` of each row.
+    residuals : ``(k,)`` ``|p(q) - p_E| / ell + ||R(q) - R_E||_F`` of each row, ``ell`` the
+        solver's length unit (:func:`transpressor.ik.batch.length_unit`: the power of 16 with
+        ``1 <= (a2 + d4 + a5 + |d1|) / ell < 16``; 1 for an arm of size 1 to 16), so the same
+        bound (``1e-12``) holds in any length unit.
     labels : ``(k, 4)`` int8, columns ``shoulder, elbow, sign_c3, sign_b`` (see :mod:`.labels`).
     infinite : the pose has a continuum of solutions; ``q`` is then empty.
     method : solver that produced the result.
