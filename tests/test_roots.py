@@ -1,12 +1,12 @@
 import numpy as np
 import pytest
 
-from transpressor.ik.roots import real_roots
+from transpressor.ik.roots import real_roots, roots_capacity
 
 
 def _roots(c, noise=None):
     c = np.asarray(c, float)
-    out = np.empty(2 * len(c))
+    out = np.empty(roots_capacity(len(c) - 1))
     n = real_roots(c, out, np.zeros_like(c) if noise is None else np.asarray(noise, float))
     return out[:n]
 
@@ -74,7 +74,7 @@ def _fast(c, noise=None):
 
 def _recursive(c, noise=None):
     c = np.asarray(c, float)
-    out = np.empty(2 * len(c))
+    out = np.empty(roots_capacity(len(c) - 1))
     return out[: real_roots_recursive(c, out, np.zeros_like(c) if noise is None else np.asarray(noise, float))]
 
 

@@ -43,7 +43,7 @@ from .continua import REACH_REL_TOL, axis_point_continuum, chain_reaches
 from .labels import labels_from_frames
 from .polish import RESIDUAL_TOL, STOP_TOL, newton_polish, pose_residual
 from .regional import planar_2r_z4, regional_branch, shoulder_flip, z4_axis
-from .roots import real_roots
+from .roots import real_roots, roots_capacity
 from .wrist import wrist_angles_cs
 
 MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
@@ -466,7 +466,10 @@ _W_MAGS = _W_SAMPLES + N_SAMPLES
 _W_COEFFS = _W_MAGS + N_SAMPLES
 _W_NOISE = _W_COEFFS + SAMPLE_TO_POLY.shape[0]
 _W_ROOTS = _W_NOISE + SAMPLE_TO_POLY.shape[0]
-_W_FRAMES = _W_ROOTS + 2 * SAMPLE_TO_POLY.shape[0]
+# The roots' room: the proven worst case of real_roots at degree 10 (2^10 - 1, see
+# roots.roots_capacity; 2 * 11 was exceeded at a2 = d4). np.empty does not touch it.
+_N_ROOTS = roots_capacity.py_func(SAMPLE_TO_POLY.shape[0] - 1)  # plain Python: no compile at import
+_W_FRAMES = _W_ROOTS + _N_ROOTS
 _W_CS = _W_FRAMES + 7 * 4 * 4
 _W_Q = _W_CS + 6 * 2
 _W_SIZE = _W_Q + 6
@@ -505,7 +508,7 @@ def solve_pose_exact(TE, table, Q, R, L):
         for i in range(nc):
             coeffs[i] += SAMPLE_TO_POLY[i, k] * sj
             noise[i] += SAMPLE_TO_POLY_ABS[i, k] * mj
-    roots = work[_W_ROOTS : _W_ROOTS + 2 * nc]
+    roots = work[_W_ROOTS : _W_ROOTS + _N_ROOTS]
     nroots = real_roots(coeffs, roots, noise)
     fr = work[_W_FRAMES : _W_FRAMES + 7 * 4 * 4].reshape((7, 4, 4))
     cs = work[_W_CS : _W_CS + 6 * 2].reshape((6, 2))

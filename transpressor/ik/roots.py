@@ -140,9 +140,34 @@ def _push(roots, nr, r):
 
 
 @njit(cache=True)
+def roots_capacity(n):
+    """Room :func:`real_roots` needs in ``out`` for a polynomial of degree ``n``: ``max(2 (n + 1), 2^n - 1)``.
+
+    Proven worst cases (not typical counts: a generic degree-10 ``P`` gives at most 10):
+
+    - fast path: at most ``2 (n + 1)`` values (its ``found`` buffer, checked before each write);
+    - recursion: level ``m`` (the derivative of degree ``m``) splits the line at the
+      ``c_{m-1}`` points of level ``m - 1`` into ``c_{m-1} + 1`` intervals and writes at most
+      one sign-change root per interval (the ``if``/``elif`` of the loop) plus at most one touch
+      point per interior point, so ``c_m <= 2 c_{m-1} + 1`` and, from ``c_0 = 0``,
+      ``c_m <= 2^m - 1``. Nothing smaller holds under rounding: the sign changes counted are
+      those of *computed* values, which near a cluster of roots need not respect the degree
+      (``n`` real roots at most in exact arithmetic). The ``2 n + 2`` assumed before was
+      exceeded (23 values at degree 10) by the equal-length design ``a2 = d4`` near the
+      ``z1``-axis family.
+    """
+    return max(2 * (n + 1), (1 << n) - 1)
+
+
+@njit(cache=True)
 def real_roots_recursive(c, out, noise):
-    """:func:`real_roots` by recursion on derivatives (any input; the fallback of the fast path)."""
+    """:func:`real_roots` by recursion on derivatives (any input; the fallback of the fast path).
+
+    ``out`` needs room for ``2^n - 1`` values (:func:`roots_capacity`): the proven worst case.
+    """
     n = c.shape[0] - 1
+    if out.shape[0] < (1 << n) - 1:
+        raise ValueError("internal: real_roots_recursive needs room for 2^n - 1 roots")
     lead = abs(c[n])
     bound = 0.0
     for k in range(1, n + 1):
@@ -158,12 +183,14 @@ def real_roots_recursive(c, out, noise):
         for k in range(m + 1):
             der[m, k] = der[m + 1, k + 1] * (k + 1)
             dnoise[m, k] = dnoise[m + 1, k + 1] * (k + 1)
-    cap = 2 * n + 2
-    pts = np.empty(cap + 2)
-    roots = np.empty(cap)
+    # Level m writes at most 2 ncrit + 1 points (one sign-change root per each of the ncrit + 1
+    # intervals, one touch per interior end; see roots_capacity), so each level's buffers are
+    # sized from the previous count: exact worst cases, and small ones in the usual case.
+    pts = np.empty(2)
     ncrit = 0
     for m in range(1, n + 1):
-        # pts[1 : ncrit + 1] already holds the roots of der[m - 1], sorted.
+        # pts[1 : ncrit + 1] holds the roots of der[m - 1], sorted; pts has ncrit + 2 entries.
+        roots = np.empty(2 * ncrit + 1)
         pts[0] = -bound
         pts[ncrit + 1] = bound
         nr = 0
@@ -183,6 +210,7 @@ def real_roots_recursive(c, out, noise):
                 # A critical point where p is at rounding level: a (near-)multiple root.
                 nr = _push(roots, nr, hi)
             fprev = fhi
+        pts = np.empty(nr + 2)
         pts[1 : nr + 1] = roots[:nr]
         ncrit = nr
     out[:ncrit] = pts[1 : ncrit + 1]
@@ -343,7 +371,8 @@ def real_roots(c, out, noise):
 
     Multiple roots are reported once; a critical point where ``|p|`` is at rounding level
     is reported as well (it may be a double root), so the list is a superset of the
-    real roots. ``out`` must have room for ``2 * len(c)`` values. Bernstein subdivision
+    real roots. ``out`` must have room for :func:`roots_capacity` ``(len(c) - 1)`` values (the
+    proven worst case; ``2 len(c)`` was not enough). Bernstein subdivision
     (:func:`bernstein_roots`) where it decides, else the derivative recursion
     (:func:`real_roots_recursive`); see the module docstring for what each proves.
 
@@ -355,6 +384,8 @@ def real_roots(c, out, noise):
     root there would not count as a touch.
     """
     n = c.shape[0] - 1
+    if out.shape[0] < roots_capacity(n):
+        raise ValueError("internal: real_roots needs room for roots_capacity(degree) roots")
     if 1 <= n <= MAX_FAST_DEGREE:
         nr = bernstein_roots(c, out, noise)
         if nr >= 0:
