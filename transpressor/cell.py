@@ -140,9 +140,11 @@ def ik_batch(robot, Ts, method: str = "auto", n: int = 50, threads=None) -> list
         q = from_dh(robot, res.q) if len(res.q) else res.q
         order = np.lexsort(q.T[::-1]) if len(q) else np.zeros(0, int)
         names = None if res.config_names is None else tuple(res.config_names[i] for i in order)
+        inv = np.argsort(order)  # the near-double partner indices follow the new order
+        partner = np.where(res.partner >= 0, inv[np.maximum(res.partner, 0)], -1).astype(np.int8)[order]
         out.append(
             replace(res, q=q[order], residuals=pose_residuals(robot, q[order], T), labels=res.labels[order],
-                    pose=T, config_names=names)
+                    pose=T, config_names=names, multiplicity=res.multiplicity[order], partner=partner)
         )
     return out
 

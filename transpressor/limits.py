@@ -169,8 +169,12 @@ def apply_limits(res: IKResult, limits, lifts_: bool = False, seed=None) -> Limi
     if seed is not None and len(Q):
         nearest = int(np.argmin(np.linalg.norm(Q - seed, axis=1)))
     names = None if res.config_names is None else tuple(res.config_names[i] for i in row)
+    # The near-double partner of a row: the first row lifting its partner IKS (-1 if none kept).
+    first_row = {int(s): k for k, s in reversed(list(enumerate(row)))}
+    partner = np.array([first_row.get(int(res.partner[s]), -1) if res.partner[s] >= 0 else -1 for s in row], dtype=np.int8)
     return LimitedIKResult(
         q=Q, residuals=np.asarray(res.residuals)[row], labels=np.asarray(res.labels)[row], infinite=res.infinite,
-        near_continuum=res.near_continuum,
+        near_continuum=res.near_continuum, near_singular=res.near_singular,
+        multiplicity=np.asarray(res.multiplicity)[row], partner=partner,
         method=res.method, pose=res.pose, config_names=names, solution=row, nearest=nearest, limits=lim,
     )

@@ -62,7 +62,8 @@ def _steps() -> list[tuple[str, Callable[[], object]]]:
         from .ik import drivers
 
         sampling = kw.get("method") == "sampling"  # as batch._solve_chunk calls them
-        return drivers.compact_all(*drivers.solve_batch_parallel(Ts, robot.table, not sampling, sampling, 50)[:5])
+        out = drivers.solve_batch_parallel(Ts, robot.table, not sampling, sampling, 50)
+        return drivers.compact_all(*out[:5], out[8], out[9])
 
     def arrays(method):
         if parallel:

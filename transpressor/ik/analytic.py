@@ -97,7 +97,10 @@ NAMES = (
     + tuple(f"{lr}, {e}, {f}" for f in ("no wrist flip", "wrist flipped") for lr in ("left", "right") for e in _ELBOWS)  # 16-23
     + tuple(f"{bf}, {e}, {f}" for f in ("not flipped", "flipped") for bf in ("back", "front") for e in _ELBOWS)  # 24-31
 )
-MAX_CLOSED = 16  # candidates of one family pose
+# Candidates of one family pose. Worst case, counted from the loops (each iteration adds at most
+# one row, _add_arm): _vertical 2 (wrist) x 2 (shoulder) x 2 (elbow) + 2 (elbow) x 2 (theta2) x
+# 2 (left/right) = 16; _zaxis 2 x 2 x 2 + 2 x 2 x 2 = 16 (tests/test_edges.py: a pose at the bound).
+MAX_CLOSED = 16
 
 
 @njit(cache=True)

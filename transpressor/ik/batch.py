@@ -75,6 +75,8 @@ class _Rows:
         # labels and closed-form name codes (ik_batch), or only q and residuals (solve_arrays)
         self.labels = np.empty((0, 4), dtype=np.int8) if full else None
         self.codes = np.empty(0, dtype=np.int8) if full else None
+        self.mult = np.empty(0, dtype=np.int8) if full else None
+        self.partner = np.empty(0, dtype=np.int8) if full else None
 
     def _reserve(self, rows: int, done: int) -> slice:
         """Room for ``rows`` more rows, ``done`` poses solved after them; their slice."""
@@ -91,10 +93,11 @@ class _Rows:
         sl = self._reserve(int(cnt.sum()), done)
         compact_into(Q, R, cnt, self.q, self.r, sl.start)
 
-    def add(self, q, r, codes, labels, done: int) -> None:
-        """Add a chunk's compact rows with their name codes and labels."""
+    def add(self, q, r, codes, labels, done: int, mult, partner) -> None:
+        """Add a chunk's compact rows with their name codes, labels, multiplicities and partners."""
         sl = self._reserve(len(q), done)
         self.q[sl], self.r[sl], self.codes[sl], self.labels[sl] = q, r, codes, labels
+        self.mult[sl], self.partner[sl] = mult, partner
 
     def _resize(self, cap: int) -> None:
         self.q.resize((cap, 6), refcheck=False)  # no views of these buffers outlive a method call
@@ -103,6 +106,8 @@ class _Rows:
             self.labels.resize((cap, 4), refcheck=False)
         if self.codes is not None:
             self.codes.resize(cap, refcheck=False)
+            self.mult.resize(cap, refcheck=False)
+            self.partner.resize(cap, refcheck=False)
 
     def finish(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         if len(self.q) != self.used:
@@ -132,20 +137,39 @@ def solve_arrays(table: np.ndarray, Ts: np.ndarray, method: str = "exact", n: in
     infinite = np.zeros(N, dtype=bool)
     for s in range(0, N, chunk):
         e = min(s + chunk, N)
-        Q, R, count[s:e], infinite[s:e] = _kernel(table, Ts[s:e], method, n, threads)
+        Q, R, count[s:e], infinite[s:e] = _internal(_kernel, table, Ts[s:e], method, n, threads)
         rows.add_buffers(Q, R, count[s:e], e)
     q, r, _, _ = rows.finish()
     return q, r, count, infinite
 
 
-def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
-    """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
-    threads: ``(q, r, codes, labels, offsets, infinite, family, near_continuum)``, compact."""
+class IKInternalError(RuntimeError):
+    """A compiled IK kernel failed on validated input: a bug of the solver, never the input's fault."""
+
+
+def _internal(kernel, *args):
+    """``kernel(*args)``; its exceptions as :class:`IKInternalError` (the inputs were validated
+    before, so an exception here is the solver's bug and must not read as a bad argument)."""
+    try:
+        return kernel(*args)
+    except Exception as exc:
+        raise IKInternalError(f"internal error in the IK solver ({type(exc).__name__}: {exc}); please report it with the pose") from exc
+
+
+def _chunk_kernel(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
     if not use_parallel(threads, len(Ts)):
         return solve_compact(Ts, table, closed, sampling, n)
     with parallel_launch(threads):
-        Q, R, C, L, cnt, infinite, fam, near = solve_batch_parallel(Ts, table, closed, sampling, n)
-    return (*compact_all(Q, R, C, L, cnt), infinite, fam, near)
+        Q, R, C, L, cnt, infinite, fam, near, M, P, sing = solve_batch_parallel(Ts, table, closed, sampling, n)
+    q, r, c, lab, offsets, mult, partner = compact_all(Q, R, C, L, cnt, M, P)
+    return q, r, c, lab, offsets, infinite, fam, near, mult, partner, sing
+
+
+def _solve_chunk(table: np.ndarray, Ts: np.ndarray, closed: bool, sampling: bool, n: int, threads: int):
+    """One chunk ``(m, 4, 4)`` through the compiled driver (:mod:`.drivers`) on ``threads``
+    threads: ``(q, r, codes, labels, offsets, infinite, family, near_continuum, mult, partner,
+    near_singular)``, compact (:mod:`.multiplicity` for the last three)."""
+    return _internal(_chunk_kernel, table, Ts, closed, sampling, n, threads)
 
 
 def ik_batch(table: np.ndarray, T, method: str = "auto", n: int = 50, chunk: int = CHUNK, name: str = "T", threads=None) -> IKBatch:
@@ -188,26 +212,33 @@ def solve_validated(table: np.ndarray, Ts: np.ndarray, method: str, n: int, chun
     closed, sampling = _prepare(Ts, table, method, n, chunk)
     N = len(Ts)
     if N <= chunk:  # one compiled call, exact-size outputs
-        q, r, codes, labels, offsets, infinite, fam, near = _solve_chunk(table, Ts, closed, sampling, int(n), threads)
+        q, r, codes, labels, offsets, infinite, fam, near, mult, partner, sing = _solve_chunk(
+            table, Ts, closed, sampling, int(n), threads
+        )
         in_closed = fam != 0
     else:
         rows = _Rows(N)
         offsets = np.zeros(N + 1, dtype=np.int64)
         infinite = np.zeros(N, dtype=bool)
         near = np.zeros(N, dtype=bool)
+        sing = np.zeros(N, dtype=bool)
         in_closed = np.zeros(N, dtype=bool)
         for s in range(0, N, chunk):
             e = min(s + chunk, N)
-            qc, rc, cc, lc, oc, infinite[s:e], fam, near[s:e] = _solve_chunk(table, Ts[s:e], closed, sampling, int(n), threads)
-            rows.add(qc, rc, cc, lc, e)
+            qc, rc, cc, lc, oc, infinite[s:e], fam, near[s:e], mc, pc, sing[s:e] = _solve_chunk(
+                table, Ts[s:e], closed, sampling, int(n), threads
+            )
+            rows.add(qc, rc, cc, lc, e, mc, pc)
             in_closed[s:e] = fam != 0
             offsets[s + 1 : e + 1] = offsets[s] + oc[1:]
         q, r, labels, codes = rows.finish()
+        mult, partner = rows.mult, rows.partner
     names = ClosedNames(codes, in_closed, offsets, NAMES) if closed and in_closed.any() else None
+    solver = "sampling" if sampling else "exact"
     if N == 1:  # a slice of the one pose is as contiguous as a copy of it
-        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], "sampling" if sampling else "exact", names, near)
+        return IKBatch._trusted(q, r, labels, offsets, infinite, Ts[:, :3], solver, names, near, sing, mult, partner)
     poses = np.ascontiguousarray(Ts[:, :3])  # the last row is exactly (0, 0, 0, 1) after validation
-    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, "sampling" if sampling else "exact", names, near)
+    return IKBatch._trusted(q, r, labels, offsets, infinite, poses, solver, names, near, sing, mult, partner)
 
 
 def solve_one(table: np.ndarray, Ts: np.ndarray, method: str, n: int) -> IKResult:
@@ -219,11 +250,11 @@ def solve_one(table: np.ndarray, Ts: np.ndarray, method: str, n: int) -> IKResul
     the :class:`~.result.IKResult` that :class:`~.result.IKBatch` would build for index 0.
     """
     closed, sampling = _prepare(Ts, table, method, n, CHUNK)
-    q, r, codes, labels, _, infinite, fam, near = _solve_chunk(table, Ts, closed, sampling, int(n), 1)
+    q, r, codes, labels, _, infinite, fam, near, mult, partner, sing = _solve_chunk(table, Ts, closed, sampling, int(n), 1)
     names = closed_names(codes, NAMES) if fam[0] != 0 else None  # fam != 0 only when closed
     solver = "analytic" if names is not None else ("sampling" if sampling else "exact")
     # the validated pose's last row is exactly (0, 0, 0, 1), as IKBatch rebuilds it
-    return IKResult._trusted(q, r, labels, bool(infinite[0]), solver, Ts[0], names, bool(near[0]))
+    return IKResult._trusted(q, r, labels, bool(infinite[0]), solver, Ts[0], names, bool(near[0]), bool(sing[0]), mult, partner)
 
 
 def ik_iter(

@@ -21,14 +21,19 @@ from .analytic import FAMILY_TOL, family_code, solve_closed_pose
 from .circle import N_SAMPLES
 from .exact import MAX_SOL, NEAR_CONTINUUM, circle_reachable, solve_pose_exact, tangency_samples
 from .labels import labels_into
+from .multiplicity import check_pose
 from .sampling import solve_pose_sampling
 
 
 @njit(cache=True)
-def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
+def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, M, P, fr):
     """One pose into ``Q``/``R``/``C`` (name codes, -1: none) and its labels into ``L`` (if
-    ``labels``); returns ``(count, infinite, family, near_continuum)``. ``fr`` is a (7, 4, 4)
+    ``labels``), multiplicities ``M`` and near-double partners ``P`` (:mod:`.multiplicity`);
+    returns ``(count, infinite, family, near_continuum, near_singular)``. ``fr`` is a (7, 4, 4)
     work array.
+
+    ``near_singular``: the runtime check of Theorem 3 (:func:`.multiplicity.check_pose`, needs
+    the labels) on every method's rows.
 
     ``near_continuum`` (a warning, measured, not a proof): the tangency polynomial is within
     :data:`.exact.NEAR_CONTINUUM` of vanishing, i.e. the pose is within rounding reach of the
@@ -42,6 +47,8 @@ def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
     on the stored row, without a second forward kinematics.
     """
     fam = 0
+    for i in range(M.shape[0]):
+        M[i] = 1
     if closed:
         fam = family_code(TE, FAMILY_TOL)
         if fam != 0:
@@ -60,12 +67,15 @@ def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, fr):
     elif sampling:
         count, infinite = solve_pose_sampling(TE, table, n, Q, R, L)
         ratio = tangency_samples(TE, table, np.empty(N_SAMPLES), np.empty(N_SAMPLES))[2]
+        if count == Q.shape[0]:
+            ratio = 0.0  # the buffer is full, candidates may have been dropped (see exact.MAX_SOL)
     else:
-        count, infinite, ratio = solve_pose_exact(TE, table, Q, R, L)
+        count, infinite, ratio = solve_pose_exact(TE, table, Q, R, L, M)
     # S out of the 3R chain's reach: no IKS near the pose whatever P does (the family's
     # poses beyond the band have none).
     near = not infinite and ratio <= NEAR_CONTINUUM and circle_reachable(TE, table)
-    return count, infinite, fam, near
+    singular = labels and check_pose(Q, L, M, P, count, table)
+    return count, infinite, fam, near, singular
 
 
 @njit(cache=True)
@@ -79,13 +89,16 @@ def _alloc(m):
         np.zeros(m, dtype=np.bool_),
         np.zeros(m, dtype=np.int8),
         np.zeros(m, dtype=np.bool_),
+        np.ones((m, MAX_SOL), dtype=np.int8),
+        np.full((m, MAX_SOL), -1, dtype=np.int8),
+        np.zeros(m, dtype=np.bool_),
     )
 
 
 @njit(cache=True)
-def compact_all(Q, R, C, L, cnt):
+def compact_all(Q, R, C, L, cnt, M, P):
     """The rows found in a chunk's 32-row buffers, pose after pose, as exact-size arrays
-    ``(q, r, c, lab, offsets)``."""
+    ``(q, r, c, lab, offsets, mult, partner)``."""
     m = cnt.shape[0]
     offsets = np.zeros(m + 1, dtype=np.int64)
     for k in range(m):
@@ -95,6 +108,8 @@ def compact_all(Q, R, C, L, cnt):
     r = np.empty(total)
     c = np.empty(total, dtype=np.int8)
     lab = np.empty((total, 4), dtype=np.int8)
+    mult = np.empty(total, dtype=np.int8)
+    partner = np.empty(total, dtype=np.int8)
     j = 0
     for k in range(m):
         for i in range(cnt[k]):
@@ -102,8 +117,10 @@ def compact_all(Q, R, C, L, cnt):
             r[j] = R[k, i]
             c[j] = C[k, i]
             lab[j, :] = L[k, i]
+            mult[j] = M[k, i]
+            partner[j] = P[k, i]
             j += 1
-    return q, r, c, lab, offsets
+    return q, r, c, lab, offsets, mult, partner
 
 
 @njit(cache=True)
@@ -116,12 +133,14 @@ def solve_compact(Ts, table, closed, sampling, n):
     closed form, 0 for the others; ``near`` the ``near_continuum`` flags (:func:`solve_pose`). One compiled call, with as few nested kernels as possible:
     numba re-optimises everything a kernel calls once per level, so levels cost cold start.
     """
-    Q, R, C, L, cnt, inf, fam, near = _alloc(Ts.shape[0])
+    Q, R, C, L, cnt, inf, fam, near, M, P, sing = _alloc(Ts.shape[0])
     fr = np.empty((7, 4, 4))
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k], fam[k], near[k] = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
-    q, r, c, lab, offsets = compact_all(Q, R, C, L, cnt)
-    return q, r, c, lab, offsets, inf, fam, near
+        cnt[k], inf[k], fam[k], near[k], sing[k] = solve_pose(
+            Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], M[k], P[k], fr
+        )
+    q, r, c, lab, offsets, mult, partner = compact_all(Q, R, C, L, cnt, M, P)
+    return q, r, c, lab, offsets, inf, fam, near, mult, partner, sing
 
 
 @njit(cache=True, parallel=True)
@@ -129,12 +148,13 @@ def solve_batch_parallel(Ts, table, closed, sampling, n):
     """The buffers of :func:`solve_compact` before compaction, ``(Q (m, 32, 6), R (m, 32),
     C (m, 32), L (m, 32, 4), count, infinite, family, near)``, the poses spread over numba's
     threads (bit-identical: each pose runs the same serial code into its own rows)."""
-    Q, R, C, L, cnt, inf, fam, near = _alloc(Ts.shape[0])
+    Q, R, C, L, cnt, inf, fam, near, M, P, sing = _alloc(Ts.shape[0])
     for k in prange(Ts.shape[0]):
         fr = np.empty((7, 4, 4))
-        c, i, f, nc = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], fr)
+        c, i, f, nc, sg = solve_pose(Ts[k], table, closed, sampling, n, True, Q[k], R[k], C[k], L[k], M[k], P[k], fr)
         cnt[k] = c
         inf[k] = i
         fam[k] = f
         near[k] = nc
-    return Q, R, C, L, cnt, inf, fam, near
+        sing[k] = sg
+    return Q, R, C, L, cnt, inf, fam, near, M, P, sing

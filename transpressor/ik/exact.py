@@ -46,7 +46,14 @@ from .regional import planar_2r_z4, regional_branch, shoulder_flip, z4_axis
 from .roots import real_roots, roots_capacity
 from .wrist import wrist_angles_cs
 
-MAX_SOL = 32  # buffer; a 6R arm has at most 16 isolated solutions
+# Rows per pose. A 6R arm has at most 16 isolated solutions, but the rows are stored before the
+# merge step (merge_joined) and only rows 1e-6 apart are told apart (try_arm), so near a
+# continuum or a singular solution of higher order the candidates within the residual tolerance
+# are not bounded by any fixed number (up to 4 per root of real_roots, whose own bound is 2^10 - 1).
+# No row is dropped silently: a pose that fills the buffer is reported as near_continuum
+# (solve_pose_exact returns ratio 0; the sampling driver likewise), i.e. its count depends on
+# rounding.
+MAX_SOL = 32
 BRANCH_TOL = 1e-4  # |z4 . t| above this: that branch does not hold at this phi
 NEWTON_ITERS = 10
 SAME_TOL = 1e-7  # two solutions closer than this in every (wrapped) joint are one
@@ -217,9 +224,12 @@ def _joined(TE, table, Q, i, j, fr, q):
 
 
 @njit(cache=True)
-def merge_joined(TE, table, Q, R, L, count, fr, q):
+def merge_joined(TE, table, Q, R, L, M, count, fr, q):
     """Merge rows that are one solution (:func:`_joined`), keeping the one of least residual;
     returns the new count. ``Q`` must be sorted (:func:`sort_solutions`) and stays so.
+
+    Nothing is merged silently: the kept row's multiplicity ``M`` (int8, 1 per row before) is
+    the sum of the merged rows' (a (near-)double solution, see :mod:`.multiplicity`).
 
     On the singular set a solution can be a multiple root of ``P`` of higher order (e.g.
     ``q = 0`` at ``p_E = (a2 + a5, 0, d1 + d4)``): the root finder then reports several
@@ -253,10 +263,13 @@ def merge_joined(TE, table, Q, R, L, count, fr, q):
             i += 1
             continue
         drop = merged if R[merged] >= R[i] else i
+        keep = i if drop == merged else merged
+        M[keep] = min(M[keep] + M[drop], 127)
         for k in range(drop, count - 1):
             Q[k, :] = Q[k + 1]
             R[k] = R[k + 1]
             L[k, :] = L[k + 1]
+            M[k] = M[k + 1]
         count -= 1
         # Rows before i were already tested against every later row; retest from i.
     return count
@@ -476,9 +489,9 @@ _W_SIZE = _W_Q + 6
 
 
 @njit(cache=True)
-def solve_pose_exact(TE, table, Q, R, L):
+def solve_pose_exact(TE, table, Q, R, L, M):
     """All IKS of one pose into ``Q`` (rows), ``R`` (residuals) and ``L`` (labels, (32, 4) int8,
-    :mod:`.labels`); returns ``(count, infinite, ratio)``, ``ratio`` the distance to the
+    :mod:`.labels`), ``M`` (32,) int8 the rows' multiplicities (:func:`merge_joined`); returns ``(count, infinite, ratio)``, ``ratio`` the distance to the
     continuum family of :func:`tangency_samples` (``inf`` for a pose beyond reach, not sampled)."""
     a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
     dist = np.sqrt(TE[0, 3] ** 2 + TE[1, 3] ** 2 + (TE[2, 3] - d1) ** 2)
@@ -516,13 +529,17 @@ def solve_pose_exact(TE, table, Q, R, L):
     # phi0 = 2 pi jmax / m - pi: its cos and sin are minus those of sample jmax.
     c0, s0 = -SAMPLE_COS[jmax], -SAMPLE_SIN[jmax]
     count = 0
+    for k in range(M.shape[0]):
+        M[k] = 1
     for k in range(nroots):
         count = solve_generic(phi0, c0, s0, roots[k], TE, table, Q, R, L, count, fr, cs, q)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
     for k in range(ncross):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
+    if count == Q.shape[0]:
+        ratio = 0.0  # the buffer is full, candidates may have been dropped: flag it (see MAX_SOL)
     sort_solutions(Q, R, L, count)
-    count = merge_joined(TE, table, Q, R, L, count, fr, q)
+    count = merge_joined(TE, table, Q, R, L, M, count, fr, q)
     return count, False, ratio
 
 
@@ -542,8 +559,9 @@ def solve_batch_exact(Ts, table):
     """Batch driver: ``(N, 4, 4)`` poses -> ``(Q (N, 32, 6), R (N, 32), count (N,), infinite (N,))``."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     L = np.empty((MAX_SOL, 4), dtype=np.int8)  # the labels are not part of these outputs
+    M = np.empty(MAX_SOL, dtype=np.int8)  # nor the multiplicities
     for k in range(Ts.shape[0]):
-        cnt[k], inf[k], _ratio = solve_pose_exact(Ts[k], table, Q[k], R[k], L)
+        cnt[k], inf[k], _ratio = solve_pose_exact(Ts[k], table, Q[k], R[k], L, M)
     return Q, R, cnt, inf
 
 
@@ -553,7 +571,9 @@ def solve_batch_exact_parallel(Ts, table):
     every pose is solved by the same serial code into its own rows)."""
     Q, R, cnt, inf = alloc_outputs(Ts.shape[0])
     for k in prange(Ts.shape[0]):
-        c, i, _ratio = solve_pose_exact(Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8))
+        c, i, _ratio = solve_pose_exact(
+            Ts[k], table, Q[k], R[k], np.empty((MAX_SOL, 4), dtype=np.int8), np.empty(MAX_SOL, dtype=np.int8)
+        )
         cnt[k] = c
         inf[k] = i
     return Q, R, cnt, inf

@@ -30,6 +30,19 @@ class IKResult:
         :func:`~transpressor.ik.continua.continuum_band`) without being a continuum itself, so
         the number of isolated IKS here depends on rounding; treat the pose as singular
         (threshold :data:`~transpressor.ik.exact.NEAR_CONTINUUM`). Never set with ``infinite``.
+    near_singular : the runtime check of Theorem 3 (docs/aspects.md, "The runtime check";
+        :mod:`~transpressor.ik.multiplicity`): the rows are not ``k`` per aspect (so the count is
+        not the ``4k`` of a regular pose, or a row is on the singular set), or a row is
+        (near-)double. The pose is within the solver's precision of a fold: the count here
+        depends on rounding. :attr:`multiplicity` and :attr:`partner` name the rows concerned.
+    multiplicity : ``(k,)`` int8, how many solutions each row stands for: 1, or ``>= 2`` for a
+        row the solver merged from several candidates that are one solution at the pose's
+        precision, or a lone near-double root (Theorem 3 fails, the row is within 1e-3 of
+        ``det J = 0`` and has no partner: its fold partner coincides with it or was lost).
+    partner : ``(k,)`` int8, index (within this result) of the row that forms a near-double
+        pair with this one (closer than 1e-3 in every joint), ``-1`` if none.
+    complete : the method finds every IKS (exact and closed form). ``False`` for
+        ``"sampling"``: solutions between two samples or at double roots can be missing.
     """
 
     q: np.ndarray
@@ -40,10 +53,31 @@ class IKResult:
     pose: np.ndarray = field(repr=False)
     config_names: tuple[str, ...] | None = field(default=None, repr=False)
     near_continuum: bool = False
+    near_singular: bool = False
+    multiplicity: np.ndarray | None = field(default=None, repr=False)
+    partner: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        k = len(self.q)
+        if self.multiplicity is None:
+            object.__setattr__(self, "multiplicity", np.ones(k, dtype=np.int8))
+        if self.partner is None:
+            object.__setattr__(self, "partner", np.full(k, -1, dtype=np.int8))
+
+    @property
+    def complete(self) -> bool:
+        """The method finds every IKS (exact, closed form); ``False`` for ``"sampling"``."""
+        return self.method != "sampling"
+
+    @property
+    def near_double_pairs(self) -> list[tuple[int, int]]:
+        """The near-double pairs ``(i, j)``, ``i < j``, from :attr:`partner`."""
+        return sorted({(min(i, int(j)), max(i, int(j))) for i, j in enumerate(self.partner) if j >= 0})
 
     @classmethod
     def _trusted(
-        cls, q, residuals, labels, infinite: bool, method: str, pose, config_names, near_continuum: bool = False
+        cls, q, residuals, labels, infinite: bool, method: str, pose, config_names, near_continuum: bool = False,
+        near_singular: bool = False, multiplicity=None, partner=None,
     ) -> "IKResult":
         """A result from arrays the batch solver made, without the dataclass ``__init__``.
 
@@ -54,7 +88,9 @@ class IKResult:
         self = object.__new__(cls)
         self.__dict__.update(
             q=q, residuals=residuals, labels=labels, infinite=infinite, method=method, pose=pose,
-            config_names=config_names, near_continuum=near_continuum,
+            config_names=config_names, near_continuum=near_continuum, near_singular=near_singular,
+            multiplicity=np.ones(len(q), dtype=np.int8) if multiplicity is None else multiplicity,
+            partner=np.full(len(q), -1, dtype=np.int8) if partner is None else partner,
         )
         return self
 
@@ -117,8 +153,12 @@ class IKResult:
         if self.infinite:
             return "infinitely many solutions (a continuous family)"
         lines = [f"{self.count} solution(s) [{self.method}]"]
+        if not self.complete:
+            lines.append(INCOMPLETE_WARNING)
         if self.near_continuum:
             lines.append(NEAR_CONTINUUM_WARNING)
+        if self.near_singular:
+            lines.append(self._near_singular_warning())
         if self.count:
             paper = self.paper_names
             det = "" if det_j is None else "      det J"
@@ -127,26 +167,54 @@ class IKResult:
             for i, (q, r, g) in enumerate(zip(self.q, self.residuals, self.general_labels)):
                 d = "" if det_j is None else f"  {float(det_j[i]):+9.4f}"
                 row = f"{i:3d} " + "".join(f"{v:10.5f}" for v in q) + f"  {r:9.1e}{d}  {g}"
-                lines.append(row + (f"  |  {paper[i]}" if paper else ""))
+                lines.append(row + (f"  |  {paper[i]}" if paper else "") + self._marker(i))
         return "\n".join(lines)
 
+    def _marker(self, i: int) -> str:
+        """The table's marker of a (near-)double row: ``  <- double with row j`` / ``  <- x2``."""
+        parts = []
+        if self.partner[i] >= 0:
+            parts.append(f"near-double with row {int(self.partner[i])}")
+        if self.multiplicity[i] > 1:
+            parts.append(f"multiplicity {int(self.multiplicity[i])}")
+        return ("  <- " + ", ".join(parts)) if parts else ""
+
+    def _near_singular_warning(self) -> str:
+        what = [f"rows {i} and {j}" for i, j in self.near_double_pairs]
+        what += [f"row {i} (x{int(m)})" for i, m in enumerate(self.multiplicity) if m > 1]
+        named = ("; near-double: " + ", ".join(what)) if what else "; no row is near-double: IKS may be missing"
+        return (
+            "warning: near a fold (not k IKS per aspect, Theorem 3, or a near-double solution): "
+            "the count here depends on rounding" + named
+        )
+
     def to_dict(self, det_j=None) -> dict:
-        """JSON-ready dictionary: ``{"pose", "count", "infinite", "near_continuum", "method",
-        "solutions"}`` with one :func:`solution_record` per row (``det_J`` when ``det_j`` is given, else ``None``)."""
+        """JSON-ready dictionary: ``{"pose", "count", "infinite", "near_continuum",
+        "near_singular", "complete", "method", "solutions"}`` with one :func:`solution_record`
+        per row (``det_J`` when ``det_j`` is given, else ``None``; ``multiplicity`` and
+        ``partner`` as the attributes)."""
         paper = self.paper_names
         return {
             "pose": np.asarray(self.pose, dtype=float).tolist(),
             "count": self.count,
             "infinite": self.infinite,
             "near_continuum": bool(self.near_continuum),
+            "near_singular": bool(self.near_singular),
+            "complete": self.complete,
             "method": self.method,
             "solutions": [
                 solution_record(self.q[i], self.labels[i], None if det_j is None else float(det_j[i]),
-                                float(self.residuals[i]), None if paper is None else paper[i])
+                                float(self.residuals[i]), None if paper is None else paper[i],
+                                int(self.multiplicity[i]), int(self.partner[i]) if self.partner[i] >= 0 else None)
                 for i in range(self.count)
             ],
         }
 
+
+INCOMPLETE_WARNING = (
+    "warning: method sampling is not complete: IKS between two samples or at double roots "
+    "can be missing (use --method exact or auto for all of them)"
+)
 
 NEAR_CONTINUUM_WARNING = (
     "warning: near a continuum of IKS (p_E near the z1 axis, z_E near +-z1): "
@@ -154,13 +222,18 @@ NEAR_CONTINUUM_WARNING = (
 )
 
 
-def solution_record(q, labels, det_j: float | None, residual: float | None, paper_name: str | None) -> dict:
+def solution_record(
+    q, labels, det_j: float | None, residual: float | None, paper_name: str | None,
+    multiplicity: int | None = None, partner: int | None = None,
+) -> dict:
     """The one JSON record of an IKS, shared by ``ik --json`` and ``cusp --json``.
 
     ``{"q"`` (6 DH angles, rad), ``"residual"``, ``"det_J"``, ``"aspect"`` (number ``0..3`` of
     :data:`~.labels.ASPECTS`, ``None`` when near-singular), ``"signs"`` (``[sign c3, sign B]``),
     ``"shoulder"``, ``"elbow"`` (``+1/-1/0``), ``"labels"`` (the general labels in words),
-    ``"paper_name"`` (the paper's name, closed-form families only, else ``None``)``}``.
+    ``"paper_name"`` (the paper's name, closed-form families only, else ``None``),
+    ``"multiplicity"`` (solutions the row stands for, :attr:`IKResult.multiplicity`; ``None``
+    where not computed), ``"partner"`` (index of its near-double partner row, else ``None``)``}``.
     """
     sh, el, c3, b = (int(v) for v in labels)
     k = aspect_number(c3, b)
@@ -174,6 +247,8 @@ def solution_record(q, labels, det_j: float | None, residual: float | None, pape
         "elbow": el,
         "labels": generic_name(sh, el, c3, b),
         "paper_name": paper_name,
+        "multiplicity": multiplicity,
+        "partner": partner,
     }
 
 
@@ -228,6 +303,9 @@ class IKBatch(Sequence[IKResult]):
     infinite : ``(N,)`` bool, the pose has a continuum of solutions (and no rows).
     near_continuum : ``(N,)`` bool or ``None`` (all False), the warning of
         :attr:`IKResult.near_continuum`: the count of that pose depends on rounding.
+    near_singular : ``(N,)`` bool or ``None`` (all False), :attr:`IKResult.near_singular`.
+    multiplicity, partner : ``(total,)`` int8 or ``None`` (1 and -1), per row as in
+        :class:`IKResult` (``partner`` indexes the rows of the same pose).
     poses : ``(N, 3, 4)`` or ``(N, 4, 4)`` float, the targets (only the top three rows are kept).
     method : solver of the poses not in ``names``.
     names : ``{pose index: configuration names}`` of the poses solved in closed form
@@ -235,7 +313,10 @@ class IKBatch(Sequence[IKResult]):
         :class:`ClosedNames` (built per pose on access).
     """
 
-    def __init__(self, q, residuals, labels, offsets, infinite, poses, method: str, names=None, near_continuum=None) -> None:
+    def __init__(
+        self, q, residuals, labels, offsets, infinite, poses, method: str, names=None, near_continuum=None,
+        near_singular=None, multiplicity=None, partner=None,
+    ) -> None:
         offsets = np.asarray(offsets, dtype=np.int64)
         n = len(offsets) - 1
         total = int(offsets[-1]) if n >= 0 else -1
@@ -246,6 +327,9 @@ class IKBatch(Sequence[IKResult]):
             ("labels", np.shape(labels) == (total, 4), f"have shape ({total}, 4)"),
             ("infinite", np.shape(infinite) == (n,), f"have shape ({n},)"),
             ("near_continuum", near_continuum is None or np.shape(near_continuum) == (n,), f"have shape ({n},)"),
+            ("near_singular", near_singular is None or np.shape(near_singular) == (n,), f"have shape ({n},)"),
+            ("multiplicity", multiplicity is None or np.shape(multiplicity) == (total,), f"have shape ({total},)"),
+            ("partner", partner is None or np.shape(partner) == (total,), f"have shape ({total},)"),
             ("poses", np.shape(poses)[:1] == (n,) and np.shape(poses)[1:] in ((3, 4), (4, 4)), f"have shape ({n}, 3 or 4, 4)"),
         )
         for name, ok, what in checks:
@@ -257,16 +341,22 @@ class IKBatch(Sequence[IKResult]):
         self._offsets = offsets
         self._infinite = np.asarray(infinite, dtype=bool)
         self._near = np.zeros(n, dtype=bool) if near_continuum is None else np.asarray(near_continuum, dtype=bool)
+        self._sing = np.zeros(n, dtype=bool) if near_singular is None else np.asarray(near_singular, dtype=bool)
+        self._mult = np.ones(total, dtype=np.int8) if multiplicity is None else np.asarray(multiplicity, dtype=np.int8)
+        self._partner = np.full(total, -1, dtype=np.int8) if partner is None else np.asarray(partner, dtype=np.int8)
         self._poses = np.asarray(poses, dtype=float)[:, :3, :]
         self._method = method
         self._names = names if isinstance(names, ClosedNames) else dict(names or {})
 
     @classmethod
-    def _trusted(cls, q, residuals, labels, offsets, infinite, poses, method: str, names, near_continuum) -> "IKBatch":
+    def _trusted(
+        cls, q, residuals, labels, offsets, infinite, poses, method: str, names, near_continuum, near_singular, multiplicity, partner
+    ) -> "IKBatch":
         """A batch from arrays the batch solver made (right dtypes and shapes): no checks, no copies."""
         self = cls.__new__(cls)
         self._q, self._r, self._labels, self._offsets, self._infinite = q, residuals, labels, offsets, infinite
         self._near = near_continuum
+        self._sing, self._mult, self._partner = near_singular, multiplicity, partner
         self._poses, self._method, self._names = poses, method, {} if names is None else names
         return self
 
@@ -307,6 +397,26 @@ class IKBatch(Sequence[IKResult]):
         return self._near
 
     @property
+    def near_singular(self) -> np.ndarray:
+        """``(N,)`` bool: :attr:`IKResult.near_singular` (Theorem 3 fails or a near-double row)."""
+        return self._sing
+
+    @property
+    def multiplicity(self) -> np.ndarray:
+        """``(total,)`` int8: :attr:`IKResult.multiplicity` of each row."""
+        return self._mult
+
+    @property
+    def partner(self) -> np.ndarray:
+        """``(total,)`` int8: :attr:`IKResult.partner` of each row (an index within its pose), -1 if none."""
+        return self._partner
+
+    @property
+    def complete(self) -> bool:
+        """Every pose's IKS are all found (exact or closed form); ``False`` for ``"sampling"``."""
+        return self._method != "sampling"
+
+    @property
     def pose_index(self) -> np.ndarray:
         """``(total,)`` index of the pose each solution belongs to."""
         return np.repeat(np.arange(len(self)), self.count)
@@ -337,6 +447,7 @@ class IKBatch(Sequence[IKResult]):
         return IKResult._trusted(
             self._q[lo:hi], self._r[lo:hi], self._labels[lo:hi], bool(self._infinite[i]),
             self._method if names is None else "analytic", pose, names, bool(self._near[i]),
+            bool(self._sing[i]), self._mult[lo:hi], self._partner[lo:hi],
         )
 
     def __getitem__(self, index):
@@ -378,7 +489,7 @@ class IKBatch(Sequence[IKResult]):
             names = self._names.take(sel, rows, offs)
         return IKBatch(
             self._q[rows], self._r[rows], self._labels[rows], offs, self._infinite[sel], self._poses[sel], self._method, names,
-            self._near[sel],
+            self._near[sel], self._sing[sel], self._mult[rows], self._partner[rows],
         )
 
     def __repr__(self) -> str:

@@ -279,7 +279,11 @@ def bernstein_roots(c, out, noise):
     """
     n = c.shape[0] - 1
     m = n + 1
-    ns = MAX_DEPTH + 2  # depth-first: at most one pending sibling per level
+    # Depth-first: a split at depth d (width 2^-d) pops one piece and pushes its two halves, so
+    # the stack holds at most one pending right half per depth plus the piece on top; no piece
+    # is split at width <= MIN_WIDTH = 2^-MAX_DEPTH (return -1 first), so depth <= MAX_DEPTH and
+    # top <= MAX_DEPTH + 1 < ns. ``found`` (2 m) is checked before each write (3 values at most).
+    ns = MAX_DEPTH + 2
     # One allocation for all scratch (this runs once per pose).
     work = np.empty(ns * m + 3 * ns + 9 * m - 2)
     stack = work[: ns * m].reshape((ns, m))
