@@ -279,3 +279,28 @@ def test_fuzz_equal_lengths_and_family_borders():
 @pytest.mark.slow
 def test_fuzz_large():
     _assert_clean(_fuzz().run(200_000, seed=2, chunk=4096, verbose=False))
+
+
+def test_issue_26_ten_iks_at_the_tracked_fold_are_flagged():
+    # ISSUE_26: track(LinearMove(fk(qa), fk(qb))) met 10 IKS at s = 0.3380142212 (Theorem 3 rules
+    # it out). At s = 0.33801422119 the solver returns 10; in a window of 1e-10 around the fold
+    # many non-4k counts come back: every one is flagged, with its near-double rows named.
+    from transpressor.motion import LinearMove
+
+    robot = Transpressor()
+    qa, qb = np.array((0, -0.8, 1.1, 0.4, -1, 0.2)), np.array((1.2, -0.7, 1, 0.6, -0.9, 0.5))
+    path = LinearMove(robot.fk(qa), robot.fk(qb))
+    res = robot.ik(path.poses(np.array([0.33801422119]))[0])
+    if res.count % 4:
+        assert res.near_singular and _named_rows(res)
+    b = robot.ik_batch(path.poses(0.3380142212 + np.linspace(-1e-10, 1e-10, 401)))
+    bad = np.array([not _theorem3_holds(r) for r in b])
+    assert bad.sum() > 0
+    assert b.near_singular[bad].all()
+    assert all(_named_rows(b[int(i)]) for i in np.flatnonzero(bad))
+    det = np.abs(det_jacobian(robot.a2, robot.d4, robot.a5, b.q)) / _det_scale(robot)
+    named = np.zeros(len(b.q), dtype=bool)
+    for i in np.flatnonzero(bad):
+        lo = b.offsets[i]
+        named[[lo + k for k in _named_rows(b[int(i)])]] = True
+    assert det[named].max() <= 1e-3
