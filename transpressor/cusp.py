@@ -93,7 +93,10 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     paper = res.paper_names
     solutions = [
         {
-            **solution_record(q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i]),
+            **solution_record(
+                q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i],
+                int(res.multiplicity[i]), int(res.partner[i]) if res.partner[i] >= 0 else None,
+            ),
             "signs": [int(v) for v in signs[i]],  # aspect_class's signs (the same tolerance)
             "c3": float(c3[i]),
             "B": float(b[i]),
