@@ -234,7 +234,8 @@ class Transpressor:
         Returns an :class:`~transpressor.ik.IKBatch`: a sequence of one
         :class:`~transpressor.ik.IKResult` per pose (built on access) over compact arrays
         (``.q``, ``.residuals``, ``.offsets``, ``.count``, ``.infinite``, ``.near_continuum``,
-        ``.pose_index``), about 60 bytes per solution plus 106 per pose; a list of results for a cell (tool,
+        ``.near_singular``, ``.multiplicity``, ``.partner``, ``.complete``, ``.pose_index``), about
+        62 bytes per solution plus 107 per pose; a list of results for a cell (tool,
         base or joint map) or with limits. For inputs too large to hold all results at once,
         stream them with :meth:`ik_iter`. ``threads`` (default ``None``: all cores) spreads
         the poses over numba's threads; the results are the same bits for any count.

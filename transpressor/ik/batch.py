@@ -6,7 +6,7 @@ pose; :func:`.exact.solve_batch_exact` and :func:`.sampling.solve_batch_sampling
 write into buffers of :data:`~.exact.MAX_SOL` = 32 rows per pose (room for any count: a 6R
 arm has at most 16 isolated solutions; random poses of the Transpressor have 8 on average).
 They are fed :data:`CHUNK` poses at a time and only the rows found are kept, so that
-scratch is bounded by the chunk and a result holds about 60 bytes per solution plus 106
+scratch is bounded by the chunk and a result holds about 62 bytes per solution plus 107
 per pose (:class:`~.result.IKBatch`) instead of 1.8 KB per pose in buffers.
 """
 
