@@ -304,3 +304,31 @@ def test_issue_26_ten_iks_at_the_tracked_fold_are_flagged():
         lo = b.offsets[i]
         named[[lo + k for k in _named_rows(b[int(i)])]] = True
     assert det[named].max() <= 1e-3
+
+
+def test_closed_form_coinciding_rows_on_a_border_say_so():
+    # On a vertical-family count border (a triangle equality of counts.vertical_subfamilies) the
+    # closed form finds coinciding candidates and keeps them once: those rows say how many they
+    # stand for (then the multiplicities add up to 4k, as Theorem 3 counts them in the limit), the
+    # rows are singular (det J), and the pose is flagged; 1e-3 off the border nothing is merged.
+    robot = Transpressor()
+    a2, d4, a5 = robot.a2, robot.d4, robot.a5
+    h = 0.3
+    borders = (
+        np.sqrt((a2 + d4) ** 2 - h * h) - a5,
+        np.sqrt((a2 - d4) ** 2 - h * h) + a5,
+        a2 * np.sqrt(1 - ((h - d4) / a2) ** 2) + a5,
+        abs(a2 * np.sqrt(1 - ((h + d4) / a2) ** 2) - a5),
+    )
+    for rho in borders:
+        T = np.eye(4)
+        T[:3, 3] = [rho, 0.0, h]
+        res = robot.ik(T)
+        assert res.method == "analytic" and res.count > 0
+        i = np.flatnonzero(res.multiplicity > 1)
+        assert len(i) and res.near_singular
+        assert int(res.multiplicity.sum()) % 4 == 0
+        assert np.abs(det_jacobian(a2, d4, a5, res.q[i])).max() <= 1e-6
+        T[0, 3] = rho + 1e-3
+        off = robot.ik(T)
+        assert (off.multiplicity == 1).all() and off.count % 4 == 0

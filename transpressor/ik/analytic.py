@@ -228,12 +228,14 @@ def _before(a, b):
 
 
 @njit(cache=True)
-def solve_closed_pose(TE, table, fam, Q, R, C):
+def solve_closed_pose(TE, table, fam, Q, R, C, M):
     """All IKS of one family pose (``fam`` 1 vertical, 2 z1 axis) into ``Q``, ``R`` and name
     codes ``C`` (into :data:`NAMES`); returns ``(count, infinite)``.
 
     Candidates reaching ``TE`` to :data:`~.polish.RESIDUAL_TOL` are kept, coinciding ones
-    (on a count border) once, in lexicographic order.
+    (on a count border) once, in lexicographic order; ``M`` (int8) gets each row's
+    multiplicity, the number of candidates that coincide in it (not merged silently, see
+    :mod:`.multiplicity`).
     """
     cq = np.empty((MAX_CLOSED, 6))
     cc = np.empty(MAX_CLOSED, dtype=np.int8)
@@ -260,6 +262,7 @@ def solve_closed_pose(TE, table, fam, Q, R, C):
                 d = max(d, abs(_wrap(q[k] - Q[j, k])))
             if d <= 1e-9:
                 dup = True
+                M[j] = min(M[j] + 1, 127)
                 break
         if dup:
             continue  # coinciding solutions (on a count border) are kept once
@@ -269,10 +272,12 @@ def solve_closed_pose(TE, table, fam, Q, R, C):
             Q[j] = Q[j - 1]
             R[j] = R[j - 1]
             C[j] = C[j - 1]
+            M[j] = M[j - 1]
             j -= 1
         Q[j] = q
         R[j] = res
         C[j] = cc[i]
+        M[j] = 1
         count += 1
     return count, False
 
@@ -289,5 +294,6 @@ def solve_analytic_pose(table: np.ndarray, TE: np.ndarray) -> tuple[np.ndarray, 
             f"rotated about z1, within {FAMILY_TOL:g}); use method='exact' or 'auto'"
         )
     Q, R, C = np.empty((MAX_CLOSED, 6)), np.empty(MAX_CLOSED), np.empty(MAX_CLOSED, dtype=np.int8)
-    count, infinite = solve_closed_pose(np.ascontiguousarray(TE, dtype=float), np.ascontiguousarray(table, dtype=float), fam, Q, R, C)
+    M = np.ones(MAX_CLOSED, dtype=np.int8)
+    count, infinite = solve_closed_pose(np.ascontiguousarray(TE, dtype=float), np.ascontiguousarray(table, dtype=float), fam, Q, R, C, M)
     return Q[:count].copy(), R[:count].copy(), [NAMES[c] for c in C[:count]], bool(infinite)

@@ -59,7 +59,7 @@ def solve_pose(TE, table, closed, sampling, n, labels, Q, R, C, L, M, P, fr):
             if dist > reach * (1 + 1e-9):
                 fam = 0
     if fam != 0:
-        count, infinite = solve_closed_pose(TE, table, fam, Q, R, C)
+        count, infinite = solve_closed_pose(TE, table, fam, Q, R, C, M)
         if labels:
             for i in range(count):
                 labels_into(Q[i], table, L[i], fr)
