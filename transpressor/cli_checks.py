@@ -101,6 +101,8 @@ def is_internal(exc: BaseException) -> bool:
     """
     if isinstance(exc, (OSError, MemoryError, OverflowError, FloatingPointError, click.exceptions.Exit, click.Abort)):
         return False
+    if getattr(exc, "internal", False):  # raised by us on purpose for a bug (ik.batch.IKInternalError)
+        return True
     if isinstance(exc, click.ClickException):
         cause = exc.__cause__
         return cause is not None and not isinstance(cause, click.ClickException) and is_internal(cause)

@@ -99,7 +99,10 @@ def cusp_report(robot: Transpressor | None = None, T=None, progress: bool = Fals
     q_dh = robot.to_dh(q) if n else np.zeros((0, 6))
     solutions = [
         {
-            **solution_record(q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i]),
+            **solution_record(
+                q[i], res.labels[i], _num(det[i]), _num(res.residuals[i]), None if paper is None else paper[i],
+                int(res.multiplicity[i]), int(res.partner[i]) if res.partner[i] >= 0 else None,
+            ),
             "q_dh": [float(v) for v in q_dh[i]],  # the DH angles theta = joint_sign * q + joint_offset
             "signs": [int(v) for v in signs[i]],  # aspect_class's signs (the same tolerance)
             "c3": float(c3[i]),
