@@ -26,6 +26,7 @@ import numpy as np
 
 from .._jit import njit
 from ..determinant import bracket
+from .exact import _wrap
 
 # Two rows closer than this in every (wrapped) joint are a near-double pair: the window of the
 # merge step (exact.MERGE_RADIUS), where rows are tested for being one solution. Two distinct
@@ -34,15 +35,6 @@ PAIR_RADIUS = 1e-3
 # A row with min(|c3|, |B| / (a2 + d4 + a5)^2) below this (det J = -a2 c3 B) is on the fold
 # side of a near-double pair: a fold pair d apart has both factors ~ d at its rows.
 NEAR_DOUBLE_DET = 1e-3
-
-
-@njit(cache=True, inline="always")
-def _wrapd(x):
-    while x > np.pi:
-        x -= 2 * np.pi
-    while x <= -np.pi:
-        x += 2 * np.pi
-    return x
 
 
 @njit(cache=True)
@@ -67,7 +59,7 @@ def check_pose(Q, L, M, P, count, table):
                 continue
             near = True
             for k in range(1, 6):
-                if abs(_wrapd(Q[j, k] - Q[i, k])) > PAIR_RADIUS:
+                if abs(_wrap(Q[j, k] - Q[i, k])) > PAIR_RADIUS:
                     near = False
                     break
             if near:
