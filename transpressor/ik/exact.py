@@ -560,6 +560,59 @@ def solve_generic(phi0, c0, s0, u, window, TE, table, Q, R, L, count, fr, cs, q,
     return count
 
 
+# The shoulder point. Where S passes a distance delta from the shoulder (0, 0, d1) and the 3R
+# chain reaches that close (a2 = d4, or nearly: its inner radius is |a2 - d4|), the direction
+# of p5 from the shoulder turns by about pi over a circle arc of about delta / a5, and with it
+# theta1 and theta2: G_sigma has several roots on that arc (on a2 = d4, c3 = 0 puts p5 at the
+# shoulder; 12 of the 16 IKS of the pose of tests/test_shoulder.py are there), and P, which
+# carries the factor L2^3 there, has a cluster of up to 12 roots that its coefficients (noise
+# relative to the largest sample) cannot resolve. G_sigma itself is accurate relative to its
+# own scale (~ L^3, L = |p5 - shoulder|), and its features are of the size of L, so the arc is
+# swept on G_sigma directly with steps proportional to L, phi = phi* + k sinh(s) (k = delta /
+# a5, s uniform: the direction of p5 from the shoulder turns by about SHOULDER_STEP per step),
+# and every sign change is bracketed (bracket_root).
+SHOULDER_NEAR = 0.05  # delta below this times a2 + d4 + a5: sweep the arc
+SHOULDER_ARC = 0.2  # the arc reaches L ~ this times a2 + d4 + a5 on either side (phi capped at pi)
+SHOULDER_STEP = 0.02  # the step in s
+SHOULDER_K_MIN = 1e-15  # k below this is rounding (delta at the ulp level of p5)
+
+
+@njit(cache=True)
+def solve_near_shoulder(TE, table, Q, R, L, count, fr, cs, q):
+    """Roots of ``G_sigma`` on the arc of ``S`` next to the shoulder point (see
+    :data:`SHOULDER_NEAR`), back-substituted as in :func:`solve_generic`; returns the new count."""
+    a2, d4, a5, d1 = table[1, 1], table[3, 0], table[4, 1], table[0, 0]
+    scale = a2 + d4 + a5
+    cx, cy, cz = TE[0, 3], TE[1, 3], TE[2, 3] - d1
+    cxe = cx * TE[0, 0] + cy * TE[1, 0] + cz * TE[2, 0]
+    cye = cx * TE[0, 1] + cy * TE[1, 1] + cz * TE[2, 1]
+    cze = cx * TE[0, 2] + cy * TE[1, 2] + cz * TE[2, 2]
+    rin = np.hypot(cxe, cye)
+    delta = np.hypot(rin - a5, cze)  # the distance of S from the shoulder
+    if not (delta < SHOULDER_NEAR * scale) or abs(a2 - d4) > delta + SHOULDER_NEAR * scale:
+        return count
+    phis = np.arctan2(-cye, -cxe) if rin > 0.0 else 0.0  # the point of S nearest the shoulder
+    k = max(delta / a5, SHOULDER_K_MIN)
+    arc = min(np.pi, SHOULDER_ARC * scale / a5)
+    smax = np.arcsinh(arc / k)
+    n = int(np.ceil(2.0 * smax / SHOULDER_STEP))
+    for sigma in (1.0, -1.0):
+        okp, gp, xp = False, 0.0, 0.0
+        for j in range(n + 1):
+            x = phis + k * np.sinh(-smax + 2.0 * smax * j / n)
+            okx, gx, _m = tangency_branch(TE, x, sigma, a2, d4, a5, d1)
+            if okp and okx and gp != 0.0 and (gp < 0.0) != (gx < 0.0):
+                root = bracket_root(TE, xp, x, gp, gx, sigma, a2, d4, a5, d1)
+                bx, by, bh, btx, bty, btz = circle_frame(TE, root, a5, d1)
+                okb, gb, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
+                if okb and abs(gb) <= BRANCH_TOL:
+                    for flip in range(2):
+                        if flip:
+                            t1, t2, t3 = shoulder_flip(t1, t2, t3)
+                        count = try_arm(t1, t2, t3, TE, table, Q, R, L, count, fr, cs, q)
+            okp, gp, xp = okx, gx, x
+    return count
+
 # Layout of the one float work array of solve_pose_exact (one allocation per pose, not seven).
 _W_SAMPLES = 0
 _W_MAGS = _W_SAMPLES + N_SAMPLES
@@ -623,6 +676,7 @@ def solve_pose_exact(TE, table, Q, R, L, M):
     for k in range(nroots):
         window = root_window(coeffs, noise, roots[k])
         count = solve_generic(phi0, c0, s0, roots[k], window, TE, table, Q, R, L, count, fr, cs, q, cand)
+    count = solve_near_shoulder(TE, table, Q, R, L, count, fr, cs, q)
     ncross, crossings = axis_crossings(TE, a5, d1, 1e-7)
     for k in range(ncross):
         count = solve_on_axis(crossings[k], TE, table, Q, R, L, count, fr, cs, q)
