@@ -34,14 +34,17 @@ def test_pose_of_the_issue_has_all_16_solutions_including_its_own():
 
 
 DESIGNS = [(1.0, 1.0, 0.5, 0.0), (0.54, 0.54, 0.15, 0.245), (2.0, 2.0, 0.5, 0.0), (1.0, 1.0, 1.5, 0.3)]
+# Nearly equal lengths: c3 = 0 is the fold |p5| = |a2 - d4| of the 3R chain, a small sphere about
+# the shoulder that S grazes there (the sweep's border steps and its sample at phi*).
+NEAR_EQUAL = [(1.0, 0.99, 0.5, 0.0), (1.0, 0.97, 0.5, 0.0)]
 
 
-@pytest.mark.parametrize("design", DESIGNS)
+@pytest.mark.parametrize("design", DESIGNS + NEAR_EQUAL)
 def test_fuzz_near_c3_zero_on_equal_lengths_finds_every_pose_own_q(design):
     # theta3 = +-pi/2 + eps, |eps| log-uniform in 1e-7 .. 1e-1: S passes between ~1e-7 and ~0.1
     # from the shoulder. Before the sweep (exact.solve_near_shoulder) this failed on every design.
     robot = Transpressor(*design)
-    rng = np.random.default_rng(11 + DESIGNS.index(design))
+    rng = np.random.default_rng(11 + (DESIGNS + NEAR_EQUAL).index(design))
     n = 500
     q = rng.uniform(-np.pi, np.pi, (n, 6))
     eps = 10 ** rng.uniform(-7, -1, n) * rng.choice([-1, 1], n)

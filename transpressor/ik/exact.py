@@ -4,7 +4,9 @@ Per pose (paper Sect. 3.2, made exact): every real root ``phi`` of ``P`` (see
 :mod:`.circle`) is tried on all four shoulder/elbow branches of the 3R chain, since at
 a multiple root more than one branch can hold; the points where ``S`` meets the
 ``z1`` axis are added and solved with ``theta1`` fixed by the tangency condition
-itself (there ``P`` vanishes but ``p5`` does not determine ``theta1``). Each
+itself (there ``P`` vanishes but ``p5`` does not determine ``theta1``); where ``S`` passes
+next to the shoulder point (equal or nearly equal ``a2``, ``d4`` near ``c3 = 0``), the arc there
+is swept on the unsquared condition itself (:func:`solve_near_shoulder`). Each
 candidate gets its wrist angles in closed form and is verified by forward kinematics
 (Newton-polished only when that misses :data:`~.polish.STOP_TOL`); only those reaching the
 pose to :data:`~.polish.RESIDUAL_TOL` are kept, with their configuration labels
@@ -595,14 +597,38 @@ def solve_near_shoulder(TE, table, Q, R, L, count, fr, cs, q):
     k = max(delta / a5, SHOULDER_K_MIN)
     arc = min(np.pi, SHOULDER_ARC * scale / a5)
     smax = np.arcsinh(arc / k)
-    n = int(np.ceil(2.0 * smax / SHOULDER_STEP))
+    # n even: sample n / 2 is phi* itself, the point of S nearest the shoulder, hence the
+    # nearest to the inner sphere |p5| = |a2 - d4| of the chain's reach; where S dips into it
+    # (an arc too short for the step there), phi* is unreachable and its steps cross the border.
+    n = 2 * int(np.ceil(smax / SHOULDER_STEP))
     for sigma in (1.0, -1.0):
         okp, gp, xp = False, 0.0, 0.0
         for j in range(n + 1):
             x = phis + k * np.sinh(-smax + 2.0 * smax * j / n)
             okx, gx, _m = tangency_branch(TE, x, sigma, a2, d4, a5, d1)
-            if okp and okx and gp != 0.0 and (gp < 0.0) != (gx < 0.0):
-                root = bracket_root(TE, xp, x, gp, gx, sigma, a2, d4, a5, d1)
+            lo, hi, glo, ghi = xp, x, gp, gx
+            piece = okp and okx
+            if j > 0 and okp != okx:
+                # The step crosses the chain's reach (|p5| = |a2 - d4| or a2 + d4): a root between
+                # the reachable sample and the border (where G_+ = G_-, a fold of the 3R chain) has
+                # no sign change between samples; bisect the border and test that piece.
+                a, b = xp, x
+                for _ in range(60):
+                    mid = 0.5 * (a + b)
+                    okm, gm, _m = tangency_branch(TE, mid, sigma, a2, d4, a5, d1)
+                    if okm == okp:
+                        a = mid
+                    else:
+                        b = mid
+                xb = a if okp else b
+                okb, gb, _m = tangency_branch(TE, xb, sigma, a2, d4, a5, d1)
+                if okp:
+                    hi, ghi = xb, gb
+                else:
+                    lo, glo = xb, gb
+                piece = okb  # the piece [lo, hi] is reachable iff its border point is
+            if piece and glo != 0.0 and ghi != 0.0 and (glo < 0.0) != (ghi < 0.0):
+                root = bracket_root(TE, lo, hi, glo, ghi, sigma, a2, d4, a5, d1)
                 bx, by, bh, btx, bty, btz = circle_frame(TE, root, a5, d1)
                 okb, gb, t1, t2, t3 = arm_tangency(bx, by, bh, btx, bty, btz, -sigma, a2, d4)
                 if okb and abs(gb) <= BRANCH_TOL:
