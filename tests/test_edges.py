@@ -83,7 +83,9 @@ def test_long_wrist_poses_are_solved(a5, q):
         Transpressor(a5=a5)
     robot = Transpressor(a5=1.0)
     object.__setattr__(robot, "a5", a5)
-    object.__setattr__(robot, "table", dh.dh_table(robot.a2, robot.d4, a5, robot.d1))
+    table = dh.dh_table(robot.a2, robot.d4, a5, robot.d1)
+    table.flags.writeable = False  # as Transpressor's own table: a writable one makes numba compile new kernel versions
+    object.__setattr__(robot, "table", table)
     T = robot.fk(np.array(q))
     res = robot.ik(T, method="exact")
     _check_solutions(robot, T, res)
