@@ -12,6 +12,7 @@ per pose (:class:`~.result.IKBatch`) instead of 1.8 KB per pose in buffers.
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Iterable, Iterator
 
@@ -57,9 +58,10 @@ def length_unit(table: np.ndarray) -> float:
     exactly, and arms with ``1 <= L < 16`` (``ell = 1``) are solved bit for bit as given.
     Residuals are reported in this unit: ``|p(q) - p| / ell + ||R(q) - R||_F``.
     """
-    size = abs(table[1, 1]) + abs(table[3, 0]) + abs(table[4, 1]) + abs(table[0, 0])
+    item = table.item  # Python floats: numpy scalars cost microseconds on the single-call path
+    size = abs(item(1, 1)) + abs(item(3, 0)) + abs(item(4, 1)) + abs(item(0, 0))
     ell = 1.0
-    if not (np.isfinite(size) and size > 0.0):
+    if not (math.isfinite(size) and size > 0.0):
         return ell
     while size >= UNIT_BASE * ell:
         ell *= UNIT_BASE
