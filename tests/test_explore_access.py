@@ -261,11 +261,12 @@ def test_disconnecting_clients_cancel_their_plans_and_a_solve_answers_within_2_s
         killed_before = lane.cancelled
         running.close()
         assert _wait(lambda: lane.cancelled == killed_before + 1, 10), (lane.cancelled, killed_before)
-        assert worker is not None and not psutil.pid_exists(worker)
+        # killed, then reaped by the lane's thread: allow it a moment (the pid is gone, not a zombie)
+        assert worker is not None and _wait(lambda: not psutil.pid_exists(worker), 10), worker
         for c in queued:
             c.close()
         assert _wait(lambda: lane.running == 0 and lane.waiting == 0, 20), (lane.running, lane.waiting)
-        assert all(not psutil.pid_exists(p) for p in lane.killed_pids)
+        assert _wait(lambda: all(not psutil.pid_exists(p) for p in lane.killed_pids), 10), lane.killed_pids
         assert _wait(lambda: len(lane.pids) == 1 and psutil.pid_exists(lane.pids[0]), 10)  # a spare, ready
         # the solve's time against a solve with no plan, before and after (the load of a shared
         # machine drifts): in the audit, it waited 478 s
